@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 mod client;
 mod demo;
 mod repro;
+mod robots_demo;
 mod seed;
 mod serve;
 mod up;
@@ -36,6 +37,13 @@ enum Command {
     Library(serve::LibraryArgs),
     /// Run a generalizer (stateless; answers queries with DMPs).
     Generalizer(serve::GeneralizerArgs),
+    /// Run a robot agent: executes the DMPs sent to its trajectory key on a simulated robot and
+    /// publishes feedback and reports.
+    Agent(serve::AgentArgs),
+    /// Store the seed libraries (simulated studies and robot teaching) the library lacks.
+    Seed(robots_demo::SeedArgs),
+    /// Run the robot demo against running services and agents; fails unless all complete.
+    RobotsDemo(robots_demo::RobotsDemoArgs),
     /// Import demonstration files (CSV or JSON) into a task, atomically.
     Import(client::ImportArgs),
     /// List the library's tasks.
@@ -59,6 +67,9 @@ fn main() -> Result<()> {
                         Command::Up(a) => up::run(a).await,
                         Command::Library(a) => serve::library(a).await,
                         Command::Generalizer(a) => serve::generalizer(a).await,
+                        Command::Agent(a) => serve::agent(a).await,
+                        Command::Seed(a) => robots_demo::seed(a).await,
+                        Command::RobotsDemo(a) => robots_demo::robots_demo(a).await,
                         Command::Import(a) => client::import(a).await,
                         Command::Tasks(a) => client::tasks(a).await,
                         Command::Query(a) => client::query(a).await,
@@ -72,7 +83,7 @@ fn main() -> Result<()> {
 /// Logs to stderr; `RUST_LOG` overrides (default: dmplab at info, Zenoh at warn).
 fn init_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-        tracing_subscriber::EnvFilter::new("warn,dmplab_library=info,dmplab_generalizer=info")
+        tracing_subscriber::EnvFilter::new("warn,dmplab_library=info,dmplab_generalizer=info,dmplab_agents=info")
     });
     use std::io::IsTerminal;
     let _ = tracing_subscriber::fmt()

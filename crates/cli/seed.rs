@@ -20,12 +20,96 @@ pub struct Seed {
 /// Training grid of the seeded throwing library (m): Table III's 25 cm grid.
 pub const THROWING_SPACING: f64 = 0.25;
 
+/// Bandwidth c of the robot tasks: their 5 x 5 (or 4 x 5) training grids are the geometry for
+/// which the validation-set method chose c = 1.2 in the reproduction (docs/reproduction.md).
+pub const ROBOT_BANDWIDTH: f64 = 1.2;
+
+fn names(kin: &dyn dmplab_robots::Kinematics) -> Vec<String> {
+    kin.joint_names().iter().map(|n| n.to_string()).collect()
+}
+
+#[allow(clippy::too_many_arguments)] // one call per task reads best with every field named in order
+fn robot_seed(
+    task: &'static str,
+    description: &'static str,
+    query_description: &str,
+    kind: MovementKind,
+    n_basis: u32,
+    dof_names: Vec<String>,
+    extra_names: Vec<String>,
+    examples: Vec<Example>,
+) -> Seed {
+    Seed {
+        task,
+        description,
+        config: v1::TaskConfig {
+            kind: kind as i32,
+            n_basis,
+            bandwidth: ROBOT_BANDWIDTH,
+            query_description: query_description.into(),
+            dof_names: dof_names.clone(),
+            extra_names,
+            ..Default::default()
+        },
+        dof_names,
+        examples,
+    }
+}
+
+/// The robot agents' libraries, from simulated kinesthetic teaching on each model.
+pub fn robot_seeds() -> Result<Vec<Seed>> {
+    use dmplab_robots::{models, teach, vision::StereoVision};
+    let e = |e: dmplab_robots::error::Error| anyhow::anyhow!("teaching: {e}");
+    Ok(vec![
+        robot_seed(
+            "hoap-reach",
+            "HOAP-3 arm: 25 reaches to a 5 x 5 grid in front of the robot (Section III-B); query = target x, y, z (m)",
+            "target x, y, z (m, base frame)",
+            MovementKind::Discrete,
+            30,
+            names(&models::Hoap3Reach::new()),
+            vec![],
+            teach::hoap_reaching().map_err(e)?,
+        ),
+        robot_seed(
+            "humanoid-reach",
+            "CB-i arm: 25 reaches over the table edge, queries = stereo-vision estimates of the object (Section III-C)",
+            "object x, y, z as estimated by the robot's stereo vision (m, base frame)",
+            MovementKind::Discrete,
+            30,
+            names(&models::CbiArm::new()),
+            vec![],
+            teach::humanoid_reaching(&StereoVision::cbi()).map_err(e)?,
+        ),
+        robot_seed(
+            "humanoid-drum",
+            "CB-i arm: drumming at ten cymbal heights (Section III-G); query = cymbal height (m)",
+            "cymbal height z (m, base frame)",
+            MovementKind::Periodic,
+            25,
+            names(&models::CbiArm::new()),
+            vec![],
+            teach::humanoid_drumming().map_err(e)?,
+        ),
+        robot_seed(
+            "arm-throw",
+            "PA-10 arm (S2, E1, W1): 20 throws (Section III-E); query = landing x, z (m); extra = release time",
+            "landing point x, z in the throwing plane (m, base frame)",
+            MovementKind::Discrete,
+            30,
+            names(&models::ThrowingChain::new()),
+            vec!["release_time".into()],
+            teach::arm_throwing().map_err(e)?,
+        ),
+    ])
+}
+
 pub fn seeds() -> Result<Vec<Seed>> {
     let joints = || vec!["shoulder".to_string(), "elbow".to_string()];
     let reaching = Reaching::default();
     let throwing = Throwing::default();
     let periodic = Periodic::default();
-    Ok(vec![
+    let mut all = vec![
         Seed {
             task: "reaching",
             description: "2R arm: 45 minimum-jerk reaches from (0.5, 0.5) m (Section III-A); query = target x, y (m)",
@@ -67,7 +151,9 @@ pub fn seeds() -> Result<Vec<Seed>> {
             dof_names: joints(),
             examples: periodic.examples()?,
         },
-    ])
+    ];
+    all.extend(robot_seeds()?);
+    Ok(all)
 }
 
 /// Stores every seed task the library does not hold yet; returns the names seeded.
@@ -109,7 +195,7 @@ pub async fn seed_missing(client: &Client) -> Result<Vec<&'static str>> {
             .await
             .map_err(|e| anyhow::anyhow!("seeding {}: {}", seed.task, e.message))?;
         eprintln!(
-            "seeded {:<9} {} examples (version {}): {}",
+            "seeded {:<14} {} examples (version {}): {}",
             seed.task,
             ack.ids.len(),
             ack.version,

@@ -94,3 +94,32 @@ pub async fn generalizer(args: GeneralizerArgs) -> Result<()> {
     drop(_service);
     session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
 }
+
+#[derive(Args)]
+pub struct AgentArgs {
+    #[command(flatten)]
+    pub session: SessionArgs,
+    /// Which robot to drive (a simulated one: arm = PA-10-like, hoap = HOAP-3-like,
+    /// humanoid = CB-i-like).
+    #[arg(long, value_parser = ["arm", "hoap", "humanoid"])]
+    pub robot: String,
+    /// The robot's id: it listens on dmplab/robots/<id>/trajectory (default: the robot kind).
+    #[arg(long)]
+    pub id: Option<String>,
+}
+
+pub async fn agent(args: AgentArgs) -> Result<()> {
+    let kind = dmplab_agents::RobotKind::from_name(&args.robot)
+        .with_context(|| format!("unknown robot {}", args.robot))?;
+    let id = args.id.unwrap_or_else(|| kind.name().to_string());
+    let session = open(&args.session).await?;
+    let agent = dmplab_agents::serve(session.clone(), dmplab_agents::AgentConfig::new(kind, &id))
+        .await?;
+    eprintln!(
+        "{} agent {id} listening on dmplab/robots/{id}/trajectory (Ctrl-C stops)",
+        kind.name()
+    );
+    wait_for_ctrl_c().await?;
+    agent.stop();
+    session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
+}

@@ -1,9 +1,10 @@
 //! `dmplab up`: the whole system in one process on embedded defaults. A Zenoh peer listening on
 //! tcp/127.0.0.1:7447 (so outside clients can connect), the library on a local data directory,
-//! the generalizer; seed libraries on first start; demo queries sent over Zenoh, executed, and
-//! their results shown; then it keeps serving until Ctrl-C.
+//! the generalizer and the three robot agents (arm, hoap, humanoid); seed libraries on first
+//! start; demo queries sent over Zenoh, executed, and their results shown; then it keeps serving
+//! until Ctrl-C.
 
-use crate::seed;
+use crate::{robots_demo, seed};
 use crate::serve::{default_data_dir, default_instance, wait_for_ctrl_c};
 use anyhow::{Context, Result};
 use clap::Args;
@@ -54,6 +55,11 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
         dmplab_library::serve(session.clone(), store, &default_instance("library")).await?;
     let _generalizer =
         dmplab_generalizer::serve(session.clone(), &default_instance("generalizer")).await?;
+    let mut agents = Vec::new();
+    for kind in dmplab_agents::RobotKind::ALL {
+        let config = dmplab_agents::AgentConfig::new(kind, kind.name());
+        agents.push(dmplab_agents::serve(session.clone(), config).await?);
+    }
     eprintln!(
         "dmplab up: Zenoh peer listening on {}, library at {}",
         args.session.listen.join(", "),
@@ -71,12 +77,18 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
         );
     }
     demo(&client).await?;
+    let rows = robots_demo::run(&session, &client).await?;
+    robots_demo::print(&rows);
+    robots_demo::check_completed(&rows)?;
 
     if !args.exit_after_demo {
         eprintln!(
             "serving; try `dmplab tasks -e tcp/127.0.0.1:7447` or `dmplab query reaching 0.35 -0.05 -e tcp/127.0.0.1:7447` (Ctrl-C stops)"
         );
         wait_for_ctrl_c().await?;
+    }
+    for agent in agents {
+        agent.stop();
     }
     drop((_library, _generalizer));
     session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
@@ -202,7 +214,7 @@ async fn demo(client: &Client) -> Result<()> {
     }
     println!();
     println!(
-        "{:<9} {:<24} {:>8} {:>11}  executed on the simulated 2R arm",
+        "{:<9} {:<24} {:>8} {:>11}  paper studies, executed in-process on the simulated 2R arm",
         "task", "query", "examples", "answer (ms)"
     );
     for r in &rows {

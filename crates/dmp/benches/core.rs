@@ -183,6 +183,23 @@ fn component_forcing_7dof_n50(bencher: Bencher) {
     });
 }
 
+/// `Primitive::forcing_near`, what the stepper calls: the same forcing term, with the nearest
+/// basis centre found from the previous phase's instead of by a search over all 50.
+#[divan::bench(sample_size = 1000)]
+fn component_forcing_near_7dof_n50(bencher: Bencher) {
+    use dmp::Primitive;
+    let dmp = fitted();
+    let xs = phases();
+    let mut scratch = vec![0.0; N_BASIS];
+    let mut out = [0.0; DOFS];
+    let (mut k, mut hint) = (0, 0);
+    bencher.bench_local(|| {
+        dmp.forcing_near(black_box(xs[k]), &mut hint, &mut scratch, &mut out);
+        k = (k + 1) % STEPS;
+        black_box(out[0])
+    });
+}
+
 /// `Primitive::advance_phase`: one `exp(-alpha_x dt / tau)` per call.
 #[divan::bench(sample_size = 1000)]
 fn component_advance_phase(bencher: Bencher) {
@@ -214,4 +231,35 @@ fn zz_active_row_width() {
     eprintln!(
         "active_row over the movement: mean {mean:.2}, min {lo}, max {hi} of {N_BASIS} basis functions"
     );
+}
+
+/// The reproduction error of the fitted demonstration, rolled out on its own sample grid (999
+/// steps of 1/999 s, as `dmplab demo` and the core test do): mean and max joint error over the
+/// 7 DOFs and 1000 samples (printed once, outside the timings).
+#[divan::bench(sample_count = 1, sample_size = 1)]
+fn zz_reproduction_error() {
+    let demo = demonstration();
+    let dmp = fitted();
+    for integrator in INTEGRATORS {
+        let out = rollout(
+            dmp.clone(),
+            integrator,
+            1.0 / (SAMPLES - 1) as f64,
+            SAMPLES - 1,
+            &StartState::at_rest(&start()),
+        )
+        .unwrap();
+        let (mut sum, mut max) = (0.0, 0.0f64);
+        for j in 0..demo.len() {
+            for d in 0..DOFS {
+                let e = (out.position(j)[d] - demo.position(j)[d]).abs();
+                sum += e;
+                max = max.max(e);
+            }
+        }
+        let mean = sum / (DOFS * demo.len()) as f64;
+        eprintln!(
+            "reproduction, {integrator:?}: mean joint error {mean:.4e} rad, max {max:.4e} rad"
+        );
+    }
 }

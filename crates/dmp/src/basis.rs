@@ -102,10 +102,83 @@ impl DiscreteBasis {
     /// `out` must have `self.len()` entries.
     #[inline]
     pub fn active_row(&self, x: f64, out: &mut [f64]) -> Range<usize> {
+        let (active, sum) = self.activations(x, out);
+        let scale = x / sum;
+        for v in &mut out[active.clone()] {
+            *v *= scale;
+        }
+        active
+    }
+
+    /// The unnormalised, shifted activations behind [`DiscreteBasis::active_row`]:
+    /// `out[i] = exp(e_ref - e_i)` with `e_i = h_i (x - c_i)^2` and `e_ref` the exponent of the
+    /// centre nearest to `x`, over the contiguous range of functions around that centre with
+    /// `e_i - e_ref < CUTOFF`. Returns that range and the sum of its entries, so that
+    /// `out[i] * (x / sum)` is entry i of row eq (6) (the shift by `e_ref` cancels in the ratio).
+    ///
+    /// The nearest centre's own entry is `exp(0) = 1` and is written without calling `exp`; the
+    /// values are otherwise exactly those `active_row` has always normalised.
+    #[inline]
+    pub fn activations(&self, x: f64, out: &mut [f64]) -> (Range<usize>, f64) {
+        let active = self.shifted_activations(x, out);
+        // Summed in index order, as before.
+        let mut sum = 0.0;
+        for v in &out[active.clone()] {
+            sum += *v;
+        }
+        (active, sum)
+    }
+
+    /// [`DiscreteBasis::activations`] without the sum: writes `out[i] = exp(e_ref - e_i)` over
+    /// the active range and returns the range.
+    #[inline]
+    pub fn shifted_activations(&self, x: f64, out: &mut [f64]) -> Range<usize> {
+        self.window(x, self.centers_above(x), out)
+    }
+
+    /// [`DiscreteBasis::shifted_activations`] for a caller that evaluates nearby phases in
+    /// sequence (a stepper): `hint` is the number of centres above the previous phase, updated
+    /// here. Finding the nearest centre then takes a step or two from the hint instead of a
+    /// search; the result is the same for any hint.
+    #[inline]
+    pub fn shifted_activations_near(
+        &self,
+        x: f64,
+        hint: &mut usize,
+        out: &mut [f64],
+    ) -> Range<usize> {
+        let c = &self.centers;
+        let k = if x.is_nan() {
+            self.centers_above(x)
+        } else {
+            // The number of centres > x: centres decrease, so walk until c[k-1] > x >= c[k].
+            let mut k = (*hint).min(c.len());
+            while k > 0 && c[k - 1] <= x {
+                k -= 1;
+            }
+            while k < c.len() && c[k] > x {
+                k += 1;
+            }
+            k
+        };
+        *hint = k;
+        self.window(x, k, out)
+    }
+
+    /// The number of centres above `x`: centres decrease, so this is the index of the first one
+    /// <= x (what `partition_point(|&c| c > x)` returns). Counting is branch-free and
+    /// vectorizes, without the chain of dependent loads of a binary search.
+    #[inline]
+    fn centers_above(&self, x: f64) -> usize {
+        self.centers.iter().map(|&c| usize::from(c > x)).sum()
+    }
+
+    /// The shifted activations around the centre nearest to `x`, given `k`, the number of
+    /// centres above `x`.
+    #[inline]
+    fn window(&self, x: f64, k: usize, out: &mut [f64]) -> Range<usize> {
         let n = self.centers.len();
         debug_assert_eq!(out.len(), n);
-        // Nearest centre: centres decrease, so find the first one <= x.
-        let k = self.centers.partition_point(|&c| c > x);
         let nearest = if k == 0 {
             0
         } else if k == n || self.centers[k - 1] - x < x - self.centers[k] {
@@ -117,7 +190,6 @@ impl DiscreteBasis {
         let reference = exponent(nearest);
         let limit = reference + CUTOFF;
         // Scan outwards, keeping each exponent in `out` so it is computed once.
-        out[nearest] = reference;
         let mut lo = nearest;
         while lo > 0 {
             let e = exponent(lo - 1);
@@ -136,14 +208,12 @@ impl DiscreteBasis {
             out[hi] = e;
             hi += 1;
         }
-        let mut sum = 0.0;
-        for v in &mut out[lo..hi] {
+        for v in &mut out[lo..nearest] {
             *v = (reference - *v).exp();
-            sum += *v;
         }
-        let scale = x / sum;
-        for v in &mut out[lo..hi] {
-            *v *= scale;
+        out[nearest] = 1.0;
+        for v in &mut out[nearest + 1..hi] {
+            *v = (reference - *v).exp();
         }
         lo..hi
     }
@@ -165,7 +235,7 @@ pub struct PeriodicBasis {
 
 impl PeriodicBasis {
     /// Width multiplier of [`PeriodicBasis::new`]: `h = 2.5 N` (Gams et al. 2009, the paper's
-    /// ref. [44]). With N centres 2 pi / N apart each von Mises bump then has a standard deviation
+    /// ref. \[44\]). With N centres 2 pi / N apart each von Mises bump then has a standard deviation
     /// of about half the spacing, the same overlap footnote 1 gives the discrete Gaussians.
     pub const DEFAULT_WIDTH_PER_BASIS: f64 = 2.5;
 
@@ -298,6 +368,36 @@ mod tests {
             }
             let s: f64 = out.iter().sum();
             assert!((s - x).abs() < 1e-14, "row sums to x");
+        }
+    }
+
+    #[test]
+    fn hinted_window_equals_searched_window_for_any_hint() {
+        let b = DiscreteBasis::new(50, 2.0).unwrap();
+        let (mut a, mut c) = (vec![0.0; 50], vec![0.0; 50]);
+        let mut hint = 0;
+        for k in 0..=300 {
+            let x = (-2.0 * k as f64 / 200.0).exp();
+            let r = b.shifted_activations(x, &mut a);
+            // The running hint of a stepper, and arbitrary ones.
+            for h in [None, Some(0), Some(17), Some(49), Some(50), Some(1000)] {
+                let mut h = h.unwrap_or(hint);
+                let r2 = b.shifted_activations_near(x, &mut h, &mut c);
+                assert_eq!(r, r2, "x = {x}");
+                assert_eq!(h, b.centers().partition_point(|&ci| ci > x));
+                for i in r.clone() {
+                    assert_eq!(a[i].to_bits(), c[i].to_bits());
+                }
+            }
+            b.shifted_activations_near(x, &mut hint, &mut c);
+            // active_row is these activations normalised.
+            let (range, sum) = b.activations(x, &mut c);
+            assert_eq!(range, r);
+            let mut row = vec![0.0; 50];
+            assert_eq!(b.active_row(x, &mut row), r);
+            for i in r {
+                assert_eq!(row[i].to_bits(), (a[i] * (x / sum)).to_bits());
+            }
         }
     }
 

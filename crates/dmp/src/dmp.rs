@@ -11,6 +11,7 @@ use crate::basis::{DiscreteBasis, PeriodicBasis};
 use crate::error::{Error, Result, check_finite, check_len, check_tau};
 use crate::gains::Gains;
 use crate::phase::{DiscretePhase, PeriodicPhase, wrap_angle};
+use std::ops::Range;
 
 /// Shape weights `w`: one vector of N weights per degree of freedom, DOF-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -84,8 +85,30 @@ pub trait Primitive {
     fn initial_phase(&self) -> f64;
     /// Advances the phase by `dt` with tau constant over the step (exact solution of eq 24/30).
     fn advance_phase(&self, phase: f64, dt: f64, tau: f64) -> f64;
+    /// What [`Primitive::advance_phase_by`] needs to advance the phase by `dt` at `tau`. For a
+    /// fixed step it is a constant, so a stepper computes it once instead of at every stage:
+    /// `exp(-alpha_x dt / tau)` for discrete movements, `Omega dt = dt / tau` for periodic ones.
+    /// The default keeps `dt` itself (for primitives that do not override it).
+    fn phase_increment(&self, dt: f64, tau: f64) -> f64 {
+        let _ = tau;
+        dt
+    }
+    /// Advances the phase by the step that [`Primitive::phase_increment`] describes, with the
+    /// current tau. `advance_phase_by(p, phase_increment(dt, tau()))` equals
+    /// `advance_phase(p, dt, tau())` bit for bit.
+    fn advance_phase_by(&self, phase: f64, increment: f64) -> f64 {
+        self.advance_phase(phase, increment, self.tau())
+    }
     /// Forcing term of every DOF at `phase` (eq 23 or 27). `scratch` has `n_basis()` entries.
     fn forcing(&self, phase: f64, scratch: &mut [f64], out: &mut [f64]);
+    /// [`Primitive::forcing`] for a caller that evaluates nearby phases in sequence (a
+    /// stepper): `hint` carries what the primitive learnt about where the previous phase lies
+    /// in its basis (start it at 0 and pass it back unchanged). The result equals
+    /// `forcing(phase, scratch, out)` bit for bit, whatever the hint.
+    fn forcing_near(&self, phase: f64, hint: &mut usize, scratch: &mut [f64], out: &mut [f64]) {
+        let _ = hint;
+        self.forcing(phase, scratch, out);
+    }
     /// Replaces the shape weights (e.g. after re-generalization in a control loop).
     fn set_weights(&mut self, weights: Weights) -> Result<()>;
 }
@@ -96,9 +119,58 @@ pub struct DiscreteDmp {
     gains: Gains,
     basis: DiscreteBasis,
     weights: Weights,
+    /// The same weights basis-major, `weights_by_basis[i * lanes(dofs) + d]` is `w_i` of DOF `d`
+    /// (zero-padded to [`lanes`] entries per basis function), so the forcing term reads the
+    /// weights of every DOF for one basis function contiguously.
+    weights_by_basis: Vec<f64>,
     goal: Vec<f64>,
     tau: f64,
     y0: Vec<f64>,
+}
+
+/// Entries per basis function in [`DiscreteDmp::weights_by_basis`]: the DOF count rounded up to
+/// a width the forcing term keeps in registers (2, 4 or 8), or the DOF count beyond 8.
+fn lanes(dofs: usize) -> usize {
+    match dofs {
+        0..=2 => 2,
+        3..=4 => 4,
+        5..=8 => 8,
+        _ => dofs,
+    }
+}
+
+/// Transposes DOF-major weights to basis-major, zero-padded to [`lanes`] per basis function.
+fn basis_major(weights: &Weights) -> Vec<f64> {
+    let (n, dofs) = (weights.n_basis(), weights.dofs());
+    let stride = lanes(dofs);
+    let mut out = vec![0.0; n * stride];
+    for d in 0..dofs {
+        for (i, &w) in weights.dof(d).iter().enumerate() {
+            out[i * stride + d] = w;
+        }
+    }
+    out
+}
+
+/// Eq (23) from the shifted activations `psi` of the active basis functions:
+/// `out[d] = (x / sum_i psi[i]) * sum_i psi[i] w[i][d]`, with `w` basis-major, `L` entries per
+/// basis function. The normalising sum and the `L` weighted sums are independent chains of
+/// additions that run side by side in registers; the division comes last.
+#[inline(always)]
+fn normalized_weighted_sum<const L: usize>(psi: &[f64], x: f64, w: &[f64], out: &mut [f64]) {
+    let mut sum = 0.0;
+    let mut acc = [0.0; L];
+    for (&p, w) in psi.iter().zip(w.chunks_exact(L)) {
+        sum += p;
+        for (s, &w) in acc.iter_mut().zip(w) {
+            *s += p * w;
+        }
+    }
+    let scale = x / sum;
+    // Element by element: a call to `memcpy` for a runtime length of at most 8 would cost more.
+    for (o, &s) in out.iter_mut().zip(&acc) {
+        *o = s * scale;
+    }
 }
 
 impl DiscreteDmp {
@@ -134,6 +206,7 @@ impl DiscreteDmp {
         Ok(Self {
             gains,
             basis,
+            weights_by_basis: basis_major(&weights),
             weights,
             goal,
             tau,
@@ -158,6 +231,32 @@ impl DiscreteDmp {
     pub fn phase(&self) -> DiscretePhase {
         DiscretePhase {
             alpha_x: self.gains.alpha_x,
+        }
+    }
+
+    /// Eq (23) from the shifted activations in `scratch[active]`.
+    #[inline]
+    fn weighted(&self, x: f64, active: Range<usize>, scratch: &[f64], out: &mut [f64]) {
+        let stride = lanes(out.len());
+        debug_assert_eq!(stride * scratch.len(), self.weights_by_basis.len());
+        let w = &self.weights_by_basis[active.start * stride..active.end * stride];
+        let psi = &scratch[active];
+        match stride {
+            2 => normalized_weighted_sum::<2>(psi, x, w, out),
+            4 => normalized_weighted_sum::<4>(psi, x, w, out),
+            8 => normalized_weighted_sum::<8>(psi, x, w, out),
+            _ => {
+                out.fill(0.0);
+                let mut sum = 0.0;
+                for (&p, w) in psi.iter().zip(w.chunks_exact(stride)) {
+                    sum += p;
+                    for (f, &w) in out.iter_mut().zip(w) {
+                        *f += p * w;
+                    }
+                }
+                let scale = x / sum;
+                out.iter_mut().for_each(|f| *f *= scale);
+            }
         }
     }
 }
@@ -193,18 +292,33 @@ impl Primitive for DiscreteDmp {
     fn advance_phase(&self, phase: f64, dt: f64, tau: f64) -> f64 {
         self.phase().advance(phase, dt, tau)
     }
+    #[inline]
+    fn phase_increment(&self, dt: f64, tau: f64) -> f64 {
+        self.phase().step_factor(dt, tau)
+    }
+    #[inline]
+    fn advance_phase_by(&self, phase: f64, factor: f64) -> f64 {
+        DiscretePhase::advance_by(phase, factor)
+    }
     /// Eq (23): `f(x) = x sum_i w_i Psi_i(x) / sum_i Psi_i(x)` for every DOF.
+    ///
+    /// One basis evaluation (the active window of [`DiscreteBasis::shifted_activations`]) serves
+    /// all DOFs: `f_d = (x / sum_i psi_i) sum_i w_di psi_i`, the same ratio as the dot product of
+    /// row eq (6) with the weights, with the normalisation applied once per DOF instead of once
+    /// per basis function.
     #[inline]
     fn forcing(&self, x: f64, scratch: &mut [f64], out: &mut [f64]) {
-        let active = self.basis.active_row(x, scratch);
-        let row = &scratch[active.clone()];
-        for (d, f) in out.iter_mut().enumerate() {
-            let w = &self.weights.dof(d)[active.clone()];
-            *f = row.iter().zip(w).map(|(a, b)| a * b).sum();
-        }
+        let active = self.basis.shifted_activations(x, scratch);
+        self.weighted(x, active, scratch, out);
+    }
+    #[inline]
+    fn forcing_near(&self, x: f64, hint: &mut usize, scratch: &mut [f64], out: &mut [f64]) {
+        let active = self.basis.shifted_activations_near(x, hint, scratch);
+        self.weighted(x, active, scratch, out);
     }
     fn set_weights(&mut self, weights: Weights) -> Result<()> {
         check_weights_shape(&self.weights, &weights)?;
+        self.weights_by_basis = basis_major(&weights);
         self.weights = weights;
         Ok(())
     }
@@ -309,6 +423,14 @@ impl Primitive for PeriodicDmp {
     fn advance_phase(&self, phase: f64, dt: f64, tau: f64) -> f64 {
         PeriodicPhase.advance(phase, dt, tau)
     }
+    #[inline]
+    fn phase_increment(&self, dt: f64, tau: f64) -> f64 {
+        PeriodicPhase::step_angle(dt, tau)
+    }
+    #[inline]
+    fn advance_phase_by(&self, phase: f64, angle: f64) -> f64 {
+        PeriodicPhase::advance_by(phase, angle)
+    }
     /// Eq (27): `f(phi) = r sum_i w_i Gamma_i(phi) / sum_i Gamma_i(phi)` for every DOF.
     #[inline]
     fn forcing(&self, phi: f64, scratch: &mut [f64], out: &mut [f64]) {
@@ -363,4 +485,81 @@ fn check_weights_shape(old: &Weights, new: &Weights) -> Result<()> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn discrete(dofs: usize, n: usize) -> DiscreteDmp {
+        let gains = Gains::default();
+        let basis = DiscreteBasis::new(n, gains.alpha_x).unwrap();
+        let w = (0..dofs * n)
+            .map(|i| 30.0 * (0.37 * i as f64).sin())
+            .collect();
+        let weights = Weights::from_dof_major(n, w).unwrap();
+        DiscreteDmp::new(gains, basis, weights, vec![1.0; dofs], 1.0, vec![0.0; dofs]).unwrap()
+    }
+
+    /// Eq (23) from the full row of eq (6), one dot product per DOF.
+    fn row_dot_products(dmp: &DiscreteDmp, x: f64) -> Vec<f64> {
+        let mut row = vec![0.0; dmp.n_basis()];
+        dmp.basis().row(x, &mut row);
+        (0..dmp.dofs())
+            .map(|d| {
+                row.iter()
+                    .zip(dmp.weights().dof(d))
+                    .map(|(a, b)| a * b)
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// The forcing term for every register width (1 to 8 DOFs) and beyond (11 DOFs) equals the
+    /// row of eq (6) times the weights to round-off, and `forcing_near` equals `forcing` bit for
+    /// bit whatever the hint.
+    #[test]
+    fn forcing_equals_row_times_weights() {
+        for dofs in [1, 2, 3, 4, 5, 7, 8, 11] {
+            let mut dmp = discrete(dofs, 50);
+            for pass in 0..2 {
+                if pass == 1 {
+                    // After `set_weights` the basis-major copy follows.
+                    let w = dmp
+                        .weights()
+                        .as_slice()
+                        .iter()
+                        .map(|w| 1.0 - 0.5 * w)
+                        .collect();
+                    dmp.set_weights(Weights::from_dof_major(50, w).unwrap())
+                        .unwrap();
+                }
+                let scale = dmp
+                    .weights()
+                    .as_slice()
+                    .iter()
+                    .fold(0.0f64, |m, w| m.max(w.abs()));
+                let (mut scratch, mut f, mut g) = (vec![0.0; 50], vec![0.0; dofs], vec![0.0; dofs]);
+                let mut hint = 7;
+                let mut worst = 0.0f64;
+                for k in 0..=400 {
+                    let x = (-2.0 * k as f64 / 250.0).exp();
+                    dmp.forcing(x, &mut scratch, &mut f);
+                    let reference = row_dot_products(&dmp, x);
+                    // Both sum about ten products of size up to x max|w|.
+                    for (a, r) in f.iter().zip(&reference) {
+                        let tol = 16.0 * f64::EPSILON * x * scale;
+                        assert!((a - r).abs() <= tol, "{dofs} DOFs, x = {x}: {a} vs {r}");
+                        worst = worst.max((a - r).abs() / (x * scale));
+                    }
+                    dmp.forcing_near(x, &mut hint, &mut scratch, &mut g);
+                    assert_eq!(
+                        f.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                        g.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                    );
+                }
+                eprintln!("{dofs} DOFs: largest difference {worst:.2e} x max|w|");
+            }
+        }
+    }
 }

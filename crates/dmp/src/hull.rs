@@ -3,7 +3,7 @@
 //! Generalization interpolates inside the hull and extrapolates outside it; every answer says
 //! which (Section III: errors grow at the border of the training area). Exact for 1-D (an
 //! interval) and 2-D (a convex polygon, Andrew's monotone chain); for 3-D and above the
-//! distance to the hull is computed by Gilbert's minimum-norm-point iteration.
+//! distance to the hull is computed by Wolfe's minimum-norm-point algorithm.
 
 /// The convex hull of a set of query points.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,7 +46,7 @@ impl QueryHull {
             }
             QueryHull::Polygon(v) => polygon_contains(v, [q[0], q[1]]),
             QueryHull::Points(points) => {
-                gilbert_distance(points, q) <= TOL * extent(points).max(1e-300)
+                hull_distance(points, q) <= TOL * extent(points).max(1e-300)
             }
         }
     }
@@ -125,79 +125,151 @@ fn extent(points: &[Vec<f64>]) -> f64 {
 }
 
 /// Distance from `q` to the convex hull of `points`: the minimum-norm point of the translated
-/// hull by away-step Frank-Wolfe (Gilbert's algorithm with away steps), which converges
-/// linearly on polytopes even when the answer lies on a face (plain Frank-Wolfe is sublinear
-/// there, which matters because queries on the border of a training grid are common).
-fn gilbert_distance(points: &[Vec<f64>], q: &[f64]) -> f64 {
+/// hull by Wolfe's algorithm (1976). It keeps an affinely independent corral of at most
+/// `dim + 1` points and terminates after finitely many steps with the exact answer (up to
+/// round-off), also when the hull is nearly flat: grids of vision-estimated 3-D queries lie
+/// close to a plane, and there first-order (Frank-Wolfe / Gilbert) iterations crawl at the rate
+/// of the polytope's tiny width (tens of milliseconds per query).
+fn hull_distance(points: &[Vec<f64>], q: &[f64]) -> f64 {
     let shifted: Vec<Vec<f64>> = points
         .iter()
         .map(|p| p.iter().zip(q).map(|(a, b)| a - b).collect())
         .collect();
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
     let m = shifted.len();
+    let scale = shifted.iter().map(|p| dot(p, p)).fold(0.0, f64::max).max(1e-300);
+    let eps = 1e-12 * scale;
     let start = (0..m)
         .min_by(|&a, &b| dot(&shifted[a], &shifted[a]).total_cmp(&dot(&shifted[b], &shifted[b])))
         .unwrap_or(0);
-    // x = sum_p alpha_p shifted[p].
-    let mut alpha = vec![0.0; m];
-    alpha[start] = 1.0;
+    // The corral S with its convex weights lambda; x = sum lambda_i p_i.
+    let mut corral = vec![start];
+    let mut lambda = vec![1.0];
     let mut x = shifted[start].clone();
-    let tol = (TOL * extent(points)).powi(2).max(1e-300);
-    for _ in 0..100_000 {
-        let xx = dot(&x, &x);
-        if xx <= tol {
-            break;
+    let combine = |corral: &[usize], w: &[f64]| -> Vec<f64> {
+        let mut y = vec![0.0; q.len()];
+        for (&i, &wi) in corral.iter().zip(w) {
+            for (yk, pk) in y.iter_mut().zip(&shifted[i]) {
+                *yk += wi * pk;
+            }
         }
-        let toward = (0..m)
+        y
+    };
+    for _ in 0..(10 * m + 100) {
+        let xx = dot(&x, &x);
+        if xx <= eps * 1e-6 {
+            return xx.sqrt();
+        }
+        let j = (0..m)
             .min_by(|&a, &b| dot(&x, &shifted[a]).total_cmp(&dot(&x, &shifted[b])))
             .unwrap_or(0);
-        let away = (0..m)
-            .filter(|&p| alpha[p] > 0.0)
-            .max_by(|&a, &b| dot(&x, &shifted[a]).total_cmp(&dot(&x, &shifted[b])))
-            .unwrap_or(start);
-        let gap_toward = xx - dot(&x, &shifted[toward]);
-        if gap_toward <= tol {
-            break;
+        if xx - dot(&x, &shifted[j]) <= eps || corral.contains(&j) {
+            return xx.sqrt();
         }
-        let gap_away = dot(&x, &shifted[away]) - xx;
-        let (d, max_step, is_toward): (Vec<f64>, f64, bool) = if gap_toward >= gap_away {
-            (
-                shifted[toward].iter().zip(&x).map(|(a, b)| a - b).collect(),
-                1.0,
-                true,
-            )
-        } else {
-            let a = alpha[away];
-            (
-                x.iter().zip(&shifted[away]).map(|(a, b)| a - b).collect(),
-                if a < 1.0 {
-                    a / (1.0 - a)
+        corral.push(j);
+        lambda.push(0.0);
+        // Minor cycle: move towards the affine minimizer of the corral, dropping points whose
+        // weight reaches zero, until the affine minimizer is inside the corral's simplex.
+        loop {
+            let Some(mu) = affine_minimizer(&shifted, &corral) else {
+                // Affinely dependent corral (round-off on a flat hull): drop the newest point's
+                // predecessor with the smallest weight and carry on.
+                let (k, _) = lambda[..lambda.len() - 1]
+                    .iter()
+                    .enumerate()
+                    .min_by(|a: &(usize, &f64), b: &(usize, &f64)| a.1.total_cmp(b.1))
+                    .expect("a corral of two or more points");
+                corral.remove(k);
+                lambda.remove(k);
+                let sum: f64 = lambda.iter().sum();
+                if sum > 0.0 {
+                    lambda.iter_mut().for_each(|l| *l /= sum);
                 } else {
-                    f64::INFINITY
-                },
-                false,
-            )
-        };
-        let dd = dot(&d, &d);
-        if dd <= 0.0 {
-            break;
-        }
-        let t = (-dot(&x, &d) / dd).clamp(0.0, max_step);
-        for (xi, di) in x.iter_mut().zip(&d) {
-            *xi += t * di;
-        }
-        if is_toward {
-            alpha.iter_mut().for_each(|a| *a *= 1.0 - t);
-            alpha[toward] += t;
-        } else {
-            alpha.iter_mut().for_each(|a| *a *= 1.0 + t);
-            alpha[away] -= t;
-            if alpha[away] < 1e-15 {
-                alpha[away] = 0.0;
+                    let n = lambda.len() as f64;
+                    lambda.iter_mut().for_each(|l| *l = 1.0 / n);
+                }
+                x = combine(&corral, &lambda);
+                continue;
+            };
+            if mu.iter().all(|&v| v > 1e-14) {
+                lambda = mu;
+                x = combine(&corral, &lambda);
+                break;
+            }
+            let theta = lambda
+                .iter()
+                .zip(&mu)
+                .filter(|(_, m)| **m <= 1e-14)
+                .map(|(l, m)| l / (l - m))
+                .fold(1.0, f64::min);
+            for (l, m) in lambda.iter_mut().zip(&mu) {
+                *l = theta * m + (1.0 - theta) * *l;
+            }
+            let keep: Vec<bool> = lambda.iter().map(|&l| l > 1e-14).collect();
+            let mut k = 0;
+            corral.retain(|_| {
+                k += 1;
+                keep[k - 1]
+            });
+            lambda.retain(|&l| l > 1e-14);
+            let sum: f64 = lambda.iter().sum();
+            lambda.iter_mut().for_each(|l| *l /= sum);
+            x = combine(&corral, &lambda);
+            if corral.len() == 1 {
+                break;
             }
         }
     }
     dot(&x, &x).sqrt()
+}
+
+/// The weights mu (summing to 1) of the point of minimum norm on the affine hull of the corral:
+/// the solution of [G 1; 1^T 0] [mu; nu] = [0; 1] with the corral's Gram matrix G. `None` when
+/// the system is singular (affinely dependent points).
+fn affine_minimizer(points: &[Vec<f64>], corral: &[usize]) -> Option<Vec<f64>> {
+    let k = corral.len();
+    let n = k + 1;
+    let mut a = vec![0.0; n * n];
+    let mut b = vec![0.0; n];
+    let mut scale = 0.0f64;
+    for (r, &i) in corral.iter().enumerate() {
+        for (c, &j) in corral.iter().enumerate() {
+            let g: f64 = points[i].iter().zip(&points[j]).map(|(x, y)| x * y).sum();
+            a[r * n + c] = g;
+            scale = scale.max(g.abs());
+        }
+        a[r * n + k] = 1.0;
+        a[k * n + r] = 1.0;
+    }
+    b[k] = 1.0;
+    // Gaussian elimination with partial pivoting on the (k+1) x (k+1) system.
+    let tiny = 1e-13 * scale.max(1.0);
+    for col in 0..n {
+        let piv = (col..n).max_by(|&r, &s| a[r * n + col].abs().total_cmp(&a[s * n + col].abs()))?;
+        if a[piv * n + col].abs() <= tiny {
+            return None;
+        }
+        if piv != col {
+            for c in 0..n {
+                a.swap(piv * n + c, col * n + c);
+            }
+            b.swap(piv, col);
+        }
+        for r in col + 1..n {
+            let f = a[r * n + col] / a[col * n + col];
+            for c in col..n {
+                a[r * n + c] -= f * a[col * n + c];
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut sol = vec![0.0; n];
+    for r in (0..n).rev() {
+        let s: f64 = (r + 1..n).map(|c| a[r * n + c] * sol[c]).sum();
+        sol[r] = (b[r] - s) / a[r * n + r];
+    }
+    sol.truncate(k);
+    sol.iter().all(|v| v.is_finite()).then_some(sol)
 }
 
 #[cfg(test)]
@@ -232,5 +304,42 @@ mod tests {
         assert!(h.contains(&[1.0, 0.3, 0.2])); // on a face
         assert!(h.contains(&[1.0, 1.0, 0.5])); // on an edge
         assert!(!h.contains(&[1.1, 0.5, 0.5]));
+    }
+
+    #[test]
+    fn distances_to_a_nearly_flat_3d_grid() {
+        // A 5 x 5 grid tilted slightly out of its plane (like vision-estimated table targets).
+        let pts: Vec<Vec<f64>> = (0..25)
+            .map(|k| {
+                let (x, y) = (0.3 + 0.04 * (k / 5) as f64, -0.4 + 0.06 * (k % 5) as f64);
+                vec![x, y, -0.25 + 0.02 * x + 0.005 * y]
+            })
+            .collect();
+        let h = QueryHull::new(&pts);
+        for p in &pts {
+            assert!(h.contains(p));
+        }
+        let mid: Vec<f64> = (0..3).map(|i| 0.5 * (pts[6][i] + pts[12][i])).collect();
+        assert!(h.contains(&mid));
+        // 1 mm above the plane along z: outside, at 1 mm over the plane's normal factor.
+        let mut above = mid.clone();
+        above[2] += 1e-3;
+        assert!(!h.contains(&above));
+        let d = hull_distance(&pts, &above);
+        let normal = (1.0f64 + 0.02 * 0.02 + 0.005 * 0.005).sqrt();
+        assert!((d - 1e-3 / normal).abs() < 1e-12, "{d}");
+        // Beyond an edge of the grid.
+        let beyond = vec![0.47, -0.28, -0.25 + 0.02 * 0.47 + 0.005 * -0.28];
+        let d = hull_distance(&pts, &beyond);
+        // In the plane, 1 cm beyond the x = 0.46 edge along x.
+        assert!((d - 0.01 * 1.0004f64.sqrt()).abs() < 1e-9, "{d}");
+        // A point of the cube's far corner direction: distance to the vertex.
+        let cube: Vec<Vec<f64>> = (0..8)
+            .map(|k| vec![(k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64])
+            .collect();
+        let d = hull_distance(&cube, &[2.0, 2.0, 2.0]);
+        assert!((d - 3f64.sqrt()).abs() < 1e-12);
+        let d = hull_distance(&cube, &[0.5, 0.5, 3.0]);
+        assert!((d - 2.0).abs() < 1e-12);
     }
 }

@@ -8,9 +8,19 @@
 //! [`Stepper`] is the control-loop API: it allocates once in [`Stepper::new`], then each
 //! [`Stepper::step`] advances one servo tick without allocating. Goal and tau may change between
 //! steps (Section III-C moves `g` online from vision). The Adams-Bashforth-Moulton history keeps
-//! past *states* (y, z, f), not past derivatives, and re-evaluates the derivatives with the
-//! current `g` and `tau` at every step, so a change takes effect at once and consistently across
-//! the multistep formula.
+//! past *states* (y, z, f), and the derivatives of eqs (25)-(26) at those states are functions
+//! of the state and of the current `g` and `tau`: whenever `g` or `tau` changes, the stepper
+//! re-evaluates the past derivatives from the past states under the new values, so a change takes
+//! effect at once and consistently across the multistep formula. While `g` and `tau` stay
+//! unchanged, re-evaluating would reproduce the stored derivatives bit for bit (the same
+//! arithmetic on the same inputs), so the stepper keeps them instead: each step then evaluates
+//! the derivative only at the new points (the AB4 prediction and the corrected state). A test
+//! checks that both ways give the same bits, with and without goal, tau and weight changes.
+//!
+//! The same rule covers what else a step would recompute from unchanged inputs: the derivative at
+//! the current state (the first stage of Euler and RK4, and the velocity and acceleration
+//! outputs) is evaluated once, when the state, `g` or `tau` changes, and the phase factors of a
+//! full and a half step (`exp(-alpha_x dt / tau)` for the discrete phase) once per `tau`.
 
 use crate::dmp::{Primitive, Weights};
 use crate::error::{Error, Result, check_finite};
@@ -44,12 +54,25 @@ impl StartState {
     }
 }
 
+/// Where z starts in a state vector `[y..., z...]` of `dofs` DOFs: y is padded with a zero to an
+/// even length, so that y and z both start on a 16-byte boundary relative to the vector. The
+/// loops over whole states and those over y or z alone then move the same pairs of entries, and
+/// a load of one pair that an earlier loop stored is forwarded from that store instead of
+/// stalling on two half-overlapping ones (an odd DOF count such as 7 otherwise costs that stall in
+/// every derivative evaluation).
+fn z_offset(dofs: usize) -> usize {
+    dofs + dofs % 2
+}
+
 /// Past state kept for the multistep method.
 #[derive(Debug, Clone)]
 struct Past {
-    y: Vec<f64>,
-    z: Vec<f64>,
+    /// `[y..., z...]`, z at [`z_offset`].
+    state: Vec<f64>,
     f: Vec<f64>,
+    /// Derivative `[y'..., z'...]` at (state, f): valid under the current g and tau when
+    /// `Stepper::past_current` is set.
+    k: Vec<f64>,
 }
 
 /// Integrates one primitive step by step; see the module docs.
@@ -61,22 +84,38 @@ pub struct Stepper<P: Primitive> {
     steps: u64,
     t0: f64,
     phase: f64,
-    y: Vec<f64>,
-    z: Vec<f64>,
+    /// `[y..., z...]`: positions, then `z = tau y'` (eqs 25-26), one entry per DOF each, z at
+    /// [`z_offset`] (the padding entries stay zero).
+    state: Vec<f64>,
     /// Forcing term at the current phase.
     f: Vec<f64>,
-    yd: Vec<f64>,
+    /// Derivative `[y'..., z'...]` (eqs 25-26, laid out like `state`) at the current (y, z, f)
+    /// under the current g and tau. Kept up to date by every method that changes one of them; its
+    /// first `dofs` entries are the velocity.
+    k0: Vec<f64>,
     ydd: Vec<f64>,
+    /// `1 / tau`, and the phase increments (see [`Primitive::phase_increment`]) of a full and a
+    /// half step at the current tau.
+    inv_tau: f64,
+    phase_full: f64,
+    phase_half: f64,
     // Scratch space, allocated once.
     basis: Vec<f64>,
+    /// Carried between forcing evaluations (see [`Primitive::forcing_near`]).
+    basis_hint: usize,
     f_mid: Vec<f64>,
     f_next: Vec<f64>,
-    k: [Vec<f64>; 4],
+    k: [Vec<f64>; 3],
     u: Vec<f64>,
     /// Ring of the last three past states, newest at `past_head`.
     past: [Past; 3],
     past_head: usize,
     past_len: usize,
+    /// Whether the derivatives stored in `past` belong to the current g and tau.
+    past_current: bool,
+    /// Re-evaluate every derivative from the states at every step, as if none were kept (for
+    /// the tests that compare both ways).
+    rederive_always: bool,
 }
 
 impl<P: Primitive> Stepper<P> {
@@ -107,41 +146,52 @@ impl<P: Primitive> Stepper<P> {
         let n = primitive.n_basis();
         let phase = primitive.initial_phase();
         let zeros = vec![0.0; dofs];
+        let zo = z_offset(dofs);
+        let zeros2 = vec![0.0; 2 * zo];
         let past = Past {
-            y: zeros.clone(),
-            z: zeros.clone(),
+            state: zeros2.clone(),
             f: zeros.clone(),
+            k: zeros2.clone(),
         };
+        let mut state = zeros2.clone();
+        state[..dofs].copy_from_slice(&start.position);
+        for (z, v) in state[zo..].iter_mut().zip(&start.velocity) {
+            *z = v * tau;
+        }
         let mut stepper = Self {
             integrator,
             dt,
             steps: 0,
             t0: 0.0,
             phase,
-            y: start.position.clone(),
-            z: start.velocity.iter().map(|v| v * tau).collect(),
+            state,
             f: zeros.clone(),
-            yd: zeros.clone(),
+            k0: zeros2.clone(),
             ydd: zeros.clone(),
+            inv_tau: 0.0,
+            phase_full: 0.0,
+            phase_half: 0.0,
             basis: vec![0.0; n],
+            basis_hint: 0,
             f_mid: zeros.clone(),
-            f_next: zeros.clone(),
-            k: [
-                vec![0.0; 2 * dofs],
-                vec![0.0; 2 * dofs],
-                vec![0.0; 2 * dofs],
-                vec![0.0; 2 * dofs],
-            ],
-            u: vec![0.0; 2 * dofs],
+            f_next: zeros,
+            k: [zeros2.clone(), zeros2.clone(), zeros2.clone()],
+            u: zeros2,
             past: [past.clone(), past.clone(), past],
             past_head: 0,
             past_len: 0,
+            past_current: true,
+            rederive_always: false,
             primitive,
         };
-        stepper
-            .primitive
-            .forcing(phase, &mut stepper.basis, &mut stepper.f);
-        stepper.update_outputs();
+        stepper.tau_changed();
+        stepper.primitive.forcing_near(
+            phase,
+            &mut stepper.basis_hint,
+            &mut stepper.basis,
+            &mut stepper.f,
+        );
+        stepper.state_changed();
         Ok(stepper)
     }
 
@@ -159,14 +209,20 @@ impl<P: Primitive> Stepper<P> {
         self.phase
     }
 
+    fn dofs(&self) -> usize {
+        self.f.len()
+    }
+
     pub fn position(&self) -> &[f64] {
-        &self.y
+        &self.state[..self.dofs()]
     }
 
+    /// `y' = z / tau` (computed as `z * (1 / tau)`).
     pub fn velocity(&self) -> &[f64] {
-        &self.yd
+        &self.k0[..self.dofs()]
     }
 
+    /// `y'' = (alpha_z (beta_z (g - y) - z) + f) / tau^2` (computed as `z' * (1 / tau)`).
     pub fn acceleration(&self) -> &[f64] {
         &self.ydd
     }
@@ -177,8 +233,19 @@ impl<P: Primitive> Stepper<P> {
 
     /// Moves the attractor; takes effect from the next step (Section III-C).
     pub fn set_goal(&mut self, goal: &[f64]) -> Result<()> {
+        let old = self.primitive.goal();
+        if goal.len() == old.len()
+            && goal
+                .iter()
+                .zip(old)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        {
+            // The same goal, bit for bit: nothing that depends on it changes.
+            return Ok(());
+        }
         self.primitive.set_goal(goal)?;
-        self.update_outputs();
+        self.past_current = false;
+        self.state_changed();
         Ok(())
     }
 
@@ -187,29 +254,43 @@ impl<P: Primitive> Stepper<P> {
     pub fn set_tau(&mut self, tau: f64) -> Result<()> {
         let old = self.primitive.tau();
         self.primitive.set_tau(tau)?;
+        if tau.to_bits() == old.to_bits() {
+            return Ok(());
+        }
         // z = tau y' must be rescaled so the velocity stays continuous; the same for history.
         let s = tau / old;
-        self.z.iter_mut().for_each(|z| *z *= s);
+        let zo = z_offset(self.dofs());
+        self.state[zo..].iter_mut().for_each(|z| *z *= s);
         for p in &mut self.past {
-            p.z.iter_mut().for_each(|z| *z *= s);
+            p.state[zo..].iter_mut().for_each(|z| *z *= s);
         }
-        self.update_outputs();
+        self.past_current = false;
+        self.tau_changed();
+        self.state_changed();
         Ok(())
     }
 
     /// Replaces the shape weights (e.g. re-generalized online); the forcing term is refreshed.
     pub fn set_weights(&mut self, weights: Weights) -> Result<()> {
         self.primitive.set_weights(weights)?;
-        self.primitive
-            .forcing(self.phase, &mut self.basis, &mut self.f);
+        self.primitive.forcing_near(
+            self.phase,
+            &mut self.basis_hint,
+            &mut self.basis,
+            &mut self.f,
+        );
         // Past forcing values belong to the old weights: restart the multistep history.
         self.past_len = 0;
-        self.update_outputs();
+        self.state_changed();
         Ok(())
     }
 
     /// Advances one step of length `dt`.
     pub fn step(&mut self) {
+        if self.rederive_always {
+            self.past_current = false;
+            self.state_changed();
+        }
         match self.integrator {
             Integrator::Euler => self.step_euler(),
             Integrator::Rk4 => self.step_rk4(),
@@ -224,35 +305,75 @@ impl<P: Primitive> Stepper<P> {
             }
         }
         self.steps += 1;
-        self.update_outputs();
+        self.state_changed();
+    }
+
+    /// Test hook: with `on`, every step re-evaluates all derivatives from the stored states
+    /// instead of keeping those that g and tau left unchanged.
+    #[cfg(test)]
+    fn set_rederive_always(&mut self, on: bool) {
+        self.rederive_always = on;
     }
 
     fn push_past(&mut self) {
         self.past_head = (self.past_head + 1) % 3;
         let p = &mut self.past[self.past_head];
-        p.y.copy_from_slice(&self.y);
-        p.z.copy_from_slice(&self.z);
+        p.state.copy_from_slice(&self.state);
         p.f.copy_from_slice(&self.f);
+        p.k.copy_from_slice(&self.k0);
         self.past_len = (self.past_len + 1).min(3);
     }
 
-    /// Derivative of (y, z) for all DOFs into `out` = [dy..., dz...].
+    /// Derivative of `state = [y..., z...]` for all DOFs into `out = [y'..., z'...]` (both laid
+    /// out with z at [`z_offset`]), eqs (25)-(26): `y' = z / tau`,
+    /// `z' = (alpha_z (beta_z (g - y) - z) + f) / tau`.
     #[inline]
     fn derivative(
         gains: (f64, f64),
         goal: &[f64],
-        tau: f64,
-        y: &[f64],
-        z: &[f64],
+        inv_tau: f64,
+        state: &[f64],
         f: &[f64],
         out: &mut [f64],
     ) {
         let (a, b) = gains;
-        let d = y.len();
-        let inv_tau = 1.0 / tau;
-        for i in 0..d {
-            out[i] = z[i] * inv_tau;
-            out[d + i] = (a * (b * (goal[i] - y[i]) - z[i]) + f[i]) * inv_tau;
+        let zo = state.len() / 2;
+        let (y, z) = state.split_at(zo);
+        let (dy, dz) = out.split_at_mut(zo);
+        for (dy, &z) in dy.iter_mut().zip(z) {
+            *dy = z * inv_tau;
+        }
+        for ((((dz, &g), &y), &z), &f) in dz.iter_mut().zip(goal).zip(y).zip(z).zip(f) {
+            *dz = (a * (b * (g - y) - z) + f) * inv_tau;
+        }
+    }
+
+    /// The derivative at the Runge-Kutta stage point `state + h k`, evaluated as
+    /// [`Stepper::derivative`] would evaluate it at that point, without storing the point.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn stage_derivative(
+        gains: (f64, f64),
+        goal: &[f64],
+        inv_tau: f64,
+        state: &[f64],
+        h: f64,
+        k: &[f64],
+        f: &[f64],
+        out: &mut [f64],
+    ) {
+        let (a, b) = gains;
+        let zo = state.len() / 2;
+        let (y, z) = state.split_at(zo);
+        let (ky, kz) = k.split_at(zo);
+        let (dy, dz) = out.split_at_mut(zo);
+        for ((dy, &z), &kz) in dy.iter_mut().zip(z).zip(kz) {
+            *dy = (z + h * kz) * inv_tau;
+        }
+        let point = y.iter().zip(ky).zip(z.iter().zip(kz));
+        for (((dz, &g), &f), ((&y, &ky), (&z, &kz))) in dz.iter_mut().zip(goal).zip(f).zip(point) {
+            let (y, z) = (y + h * ky, z + h * kz);
+            *dz = (a * (b * (g - y) - z) + f) * inv_tau;
         }
     }
 
@@ -261,121 +382,142 @@ impl<P: Primitive> Stepper<P> {
         (g.alpha_z, g.beta_z)
     }
 
-    fn step_euler(&mut self) {
+    /// Refreshes what depends on tau alone.
+    fn tau_changed(&mut self) {
         let tau = self.primitive.tau();
+        self.inv_tau = 1.0 / tau;
+        self.phase_full = self.primitive.phase_increment(self.dt, tau);
+        self.phase_half = self.primitive.phase_increment(0.5 * self.dt, tau);
+    }
+
+    /// Refreshes the derivative at the current state, and the outputs, after y, z, f, g or tau
+    /// changed.
+    fn state_changed(&mut self) {
         let gains = self.gains_pair();
-        let d = self.y.len();
-        let [k1, ..] = &mut self.k;
-        Self::derivative(
-            gains,
-            self.primitive.goal(),
-            tau,
-            &self.y,
-            &self.z,
-            &self.f,
-            k1,
-        );
-        for i in 0..d {
-            self.y[i] += self.dt * k1[i];
-            self.z[i] += self.dt * k1[d + i];
+        let inv_tau = self.inv_tau;
+        let goal = self.primitive.goal();
+        Self::derivative(gains, goal, inv_tau, &self.state, &self.f, &mut self.k0);
+        // y'' = z' / tau.
+        let zo = z_offset(self.dofs());
+        for (a, &dz) in self.ydd.iter_mut().zip(&self.k0[zo..]) {
+            *a = dz * inv_tau;
         }
-        self.phase = self.primitive.advance_phase(self.phase, self.dt, tau);
-        self.primitive
-            .forcing(self.phase, &mut self.basis, &mut self.f);
+    }
+
+    /// Re-evaluates the past derivatives under the current g and tau.
+    fn rederive_past(&mut self) {
+        let gains = self.gains_pair();
+        let goal = self.primitive.goal();
+        for p in &mut self.past {
+            Self::derivative(gains, goal, self.inv_tau, &p.state, &p.f, &mut p.k);
+        }
+        self.past_current = true;
+    }
+
+    fn step_euler(&mut self) {
+        let dt = self.dt;
+        for (s, &k) in self.state.iter_mut().zip(&self.k0) {
+            *s += dt * k;
+        }
+        self.phase = self.primitive.advance_phase_by(self.phase, self.phase_full);
+        self.primitive.forcing_near(
+            self.phase,
+            &mut self.basis_hint,
+            &mut self.basis,
+            &mut self.f,
+        );
     }
 
     fn step_rk4(&mut self) {
-        let tau = self.primitive.tau();
         let gains = self.gains_pair();
+        let inv_tau = self.inv_tau;
         let dt = self.dt;
-        let d = self.y.len();
-        let phase_mid = self.primitive.advance_phase(self.phase, 0.5 * dt, tau);
-        let phase_end = self.primitive.advance_phase(self.phase, dt, tau);
-        self.primitive
-            .forcing(phase_mid, &mut self.basis, &mut self.f_mid);
-        self.primitive
-            .forcing(phase_end, &mut self.basis, &mut self.f_next);
+        let phase_mid = self.primitive.advance_phase_by(self.phase, self.phase_half);
+        let phase_end = self.primitive.advance_phase_by(self.phase, self.phase_full);
+        self.primitive.forcing_near(
+            phase_mid,
+            &mut self.basis_hint,
+            &mut self.basis,
+            &mut self.f_mid,
+        );
+        self.primitive.forcing_near(
+            phase_end,
+            &mut self.basis_hint,
+            &mut self.basis,
+            &mut self.f_next,
+        );
         let goal = self.primitive.goal();
-        let [k1, k2, k3, k4] = &mut self.k;
-        let u = &mut self.u;
-        Self::derivative(gains, goal, tau, &self.y, &self.z, &self.f, k1);
-        let (y, z) = (&self.y, &self.z);
-        let stage = |h: f64, ka: &[f64], u: &mut [f64]| {
-            for i in 0..d {
-                u[i] = y[i] + h * ka[i];
-                u[d + i] = z[i] + h * ka[d + i];
-            }
-        };
-        stage(0.5 * dt, k1, u);
-        Self::derivative(gains, goal, tau, &u[..d], &u[d..], &self.f_mid, k2);
-        stage(0.5 * dt, k2, u);
-        Self::derivative(gains, goal, tau, &u[..d], &u[d..], &self.f_mid, k3);
-        stage(dt, k3, u);
-        Self::derivative(gains, goal, tau, &u[..d], &u[d..], &self.f_next, k4);
+        // k1 is the derivative at the current state, `k0`.
+        let k1 = &self.k0[..];
+        let [k2, k3, k4] = &mut self.k;
+        let state = &mut self.state[..];
+        let (h, f_mid, f_end) = (0.5 * dt, &self.f_mid[..], &self.f_next[..]);
+        Self::stage_derivative(gains, goal, inv_tau, state, h, k1, f_mid, k2);
+        Self::stage_derivative(gains, goal, inv_tau, state, h, k2, f_mid, k3);
+        Self::stage_derivative(gains, goal, inv_tau, state, dt, k3, f_end, k4);
         let s = dt / 6.0;
-        for i in 0..d {
-            self.y[i] += s * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            self.z[i] += s * (k1[d + i] + 2.0 * k2[d + i] + 2.0 * k3[d + i] + k4[d + i]);
+        for ((((x, &a), &b), &c), &e) in state.iter_mut().zip(k1).zip(&*k2).zip(&*k3).zip(&*k4) {
+            *x += s * (a + 2.0 * b + 2.0 * c + e);
         }
         self.phase = phase_end;
         std::mem::swap(&mut self.f, &mut self.f_next);
     }
 
     fn step_abm(&mut self) {
-        let tau = self.primitive.tau();
-        let gains = self.gains_pair();
-        let dt = self.dt;
-        let d = self.y.len();
-        let goal = self.primitive.goal();
-        // Derivatives at t_n, t_{n-1}, t_{n-2}, t_{n-3} under the current g and tau.
-        let [k0, k1, k2, k3] = &mut self.k;
-        Self::derivative(gains, goal, tau, &self.y, &self.z, &self.f, k0);
-        for (back, k) in [(0usize, &mut *k1), (1, &mut *k2), (2, &mut *k3)] {
-            let p = &self.past[(self.past_head + 3 - back) % 3];
-            Self::derivative(gains, goal, tau, &p.y, &p.z, &p.f, k);
+        if !self.past_current {
+            self.rederive_past();
         }
-        let phase_end = self.primitive.advance_phase(self.phase, dt, tau);
-        self.primitive
-            .forcing(phase_end, &mut self.basis, &mut self.f_next);
+        let gains = self.gains_pair();
+        let inv_tau = self.inv_tau;
+        let dt = self.dt;
+        let phase_end = self.primitive.advance_phase_by(self.phase, self.phase_full);
+        self.primitive.forcing_near(
+            phase_end,
+            &mut self.basis_hint,
+            &mut self.basis,
+            &mut self.f_next,
+        );
+        let goal = self.primitive.goal();
+        // Past states at t_{n-1}, t_{n-2}, t_{n-3}; their derivatives k1, k2, k3 and the current
+        // one k0 are all under the current g and tau.
+        let h = self.past_head;
+        let [a, b, c] = &mut self.past;
+        let (p1, p2, p3) = match h {
+            0 => (a, c, b),
+            1 => (b, a, c),
+            _ => (c, b, a),
+        };
         // Predictor (Adams-Bashforth 4).
         let s = dt / 24.0;
-        let u = &mut self.u;
-        for i in 0..2 * d {
-            let base = if i < d { self.y[i] } else { self.z[i - d] };
-            u[i] = base + s * (55.0 * k0[i] - 59.0 * k1[i] + 37.0 * k2[i] - 9.0 * k3[i]);
-        }
-        // Evaluate at the prediction; k3 is no longer needed and receives it.
+        let u = &mut self.u[..];
         {
-            let (uy, uz) = u.split_at(d);
-            Self::derivative(gains, goal, tau, uy, uz, &self.f_next, k3);
+            let (k0, k1, k2, k3) = (&self.k0[..], &p1.k[..], &p2.k[..], &p3.k[..]);
+            let terms = k0.iter().zip(k1).zip(k2).zip(k3);
+            for ((u, &x), (((&k0, &k1), &k2), &k3)) in u.iter_mut().zip(&self.state).zip(terms) {
+                *u = x + s * (55.0 * k0 - 59.0 * k1 + 37.0 * k2 - 9.0 * k3);
+            }
         }
-        // Keep (y_n, z_n, f_n) before overwriting them.
-        self.past_head = (self.past_head + 1) % 3;
-        {
-            let p = &mut self.past[self.past_head];
-            p.y.copy_from_slice(&self.y);
-            p.z.copy_from_slice(&self.z);
-            p.f.copy_from_slice(&self.f);
-        }
-        // Corrector (Adams-Moulton 4).
-        for i in 0..d {
-            self.y[i] += s * (9.0 * k3[i] + 19.0 * k0[i] - 5.0 * k1[i] + k2[i]);
-            self.z[i] += s * (9.0 * k3[d + i] + 19.0 * k0[d + i] - 5.0 * k1[d + i] + k2[d + i]);
-        }
-        self.phase = phase_end;
+        // Evaluate at the prediction.
+        let kp = &mut self.k[0][..];
+        Self::derivative(gains, goal, inv_tau, u, &self.f_next, kp);
+        // (y_n, z_n, f_n) and k0 become the newest past state, in the slot of t_{n-3} (k3 is no
+        // longer needed); swapping the buffers leaves the old contents to be overwritten.
+        std::mem::swap(&mut p3.state, &mut self.state);
+        std::mem::swap(&mut p3.f, &mut self.f);
+        std::mem::swap(&mut p3.k, &mut self.k0);
         std::mem::swap(&mut self.f, &mut self.f_next);
-    }
-
-    /// Velocities and accelerations from the state: `y' = z / tau`,
-    /// `y'' = (alpha_z (beta_z (g - y) - z) + f) / tau^2`.
-    fn update_outputs(&mut self) {
-        let tau = self.primitive.tau();
-        let (a, b) = self.gains_pair();
-        let goal = self.primitive.goal();
-        for i in 0..self.y.len() {
-            self.yd[i] = self.z[i] / tau;
-            self.ydd[i] = (a * (b * (goal[i] - self.y[i]) - self.z[i]) + self.f[i]) / (tau * tau);
+        // Corrector (Adams-Moulton 4): (y_{n+1}, z_{n+1}) from (y_n, z_n).
+        {
+            let (k0, k1, k2) = (&p3.k[..], &p1.k[..], &p2.k[..]);
+            let terms = kp.iter().zip(k0).zip(k1).zip(k2);
+            for ((x, &xn), (((&kp, &k0), &k1), &k2)) in
+                self.state.iter_mut().zip(&p3.state).zip(terms)
+            {
+                *x = xn + s * (9.0 * kp + 19.0 * k0 - 5.0 * k1 + k2);
+            }
         }
+        self.past_head = (h + 1) % 3;
+        self.phase = phase_end;
     }
 }
 
@@ -586,5 +728,275 @@ mod tests {
             ),
             Err(Error::NonFinite { .. })
         ));
+    }
+
+    /// The 7-DOF, 1000-sample, 1 s minimum-jerk demonstration of the core tests, fitted with
+    /// N = 50; also returns the demonstration and the start.
+    fn fitted_seven_dof() -> (DiscreteDmp, crate::trajectory::Trajectory, Vec<f64>) {
+        let dofs = 7;
+        let y0: Vec<f64> = (0..dofs).map(|d| 0.1 * d as f64 - 0.3).collect();
+        let g: Vec<f64> = (0..dofs).map(|d| (d as f64 * 0.7).sin() + 0.5).collect();
+        let times: Vec<f64> = (0..1000).map(|j| j as f64 / 999.0).collect();
+        let (mut p, mut v, mut a) = (vec![], vec![], vec![]);
+        for &t in &times {
+            for d in 0..dofs {
+                let (pp, vv, aa) = crate::trajectory::minimum_jerk(y0[d], g[d], 1.0, t);
+                p.push(pp);
+                v.push(vv);
+                a.push(aa);
+            }
+        }
+        let demo = crate::trajectory::Trajectory::new(times, dofs, p, v, a).unwrap();
+        let dmp = crate::fit::fit_discrete(&demo, 50, Gains::default()).unwrap();
+        (dmp, demo, y0)
+    }
+
+    /// What the servo loop of a test scenario does before step `k`.
+    #[derive(Clone, Copy)]
+    enum Scenario {
+        /// Nothing: a plain rollout.
+        Plain,
+        /// A goal that moves at every tick (Section III-C), and now and then the same goal again.
+        MovingGoal,
+        /// A goal jump, a tau change, new weights and a goal set to its current value.
+        Changes,
+    }
+
+    fn before_step<P: Primitive>(s: &mut Stepper<P>, scenario: Scenario, k: usize, w: &Weights) {
+        let dofs = s.position().len();
+        match scenario {
+            Scenario::Plain => {}
+            Scenario::MovingGoal => {
+                let t = k as f64 * s.dt();
+                let goal: Vec<f64> = (0..dofs)
+                    .map(|d| 0.5 + 0.02 * (3.0 * t + d as f64).sin())
+                    .collect();
+                s.set_goal(&goal).unwrap();
+                if k.is_multiple_of(7) {
+                    s.set_goal(&goal).unwrap();
+                }
+            }
+            Scenario::Changes => match k {
+                200 => s.set_goal(&vec![0.8; dofs]).unwrap(),
+                400 => s.set_tau(1.3).unwrap(),
+                600 => s.set_weights(w.clone()).unwrap(),
+                800 => {
+                    let same = s.primitive().goal().to_vec();
+                    s.set_goal(&same).unwrap();
+                    s.set_tau(s.primitive().tau()).unwrap();
+                }
+                1000 => s.set_tau(0.9).unwrap(),
+                _ => {}
+            },
+        }
+    }
+
+    /// Keeping the derivatives that g and tau left unchanged gives the same bits as re-deriving
+    /// every one of them from the stored states at every step, for every integrator, with and
+    /// without goal, tau and weight changes between steps.
+    #[test]
+    fn kept_derivatives_equal_rederived_ones_bit_for_bit() {
+        let (dmp, _, y0) = fitted_seven_dof();
+        let other = Weights::from_dof_major(
+            50,
+            dmp.weights()
+                .as_slice()
+                .iter()
+                .map(|w| 0.9 * w + 1.0)
+                .collect(),
+        )
+        .unwrap();
+        for integrator in [Integrator::Euler, Integrator::Rk4, Integrator::Abm4] {
+            for scenario in [Scenario::Plain, Scenario::MovingGoal, Scenario::Changes] {
+                let start = StartState::at_rest(&y0);
+                let mut kept = Stepper::new(dmp.clone(), integrator, 0.001, &start).unwrap();
+                let mut rederived = kept.clone();
+                rederived.set_rederive_always(true);
+                for k in 0..1500 {
+                    before_step(&mut kept, scenario, k, &other);
+                    before_step(&mut rederived, scenario, k, &other);
+                    kept.step();
+                    rederived.step();
+                    let bits = |s: &Stepper<DiscreteDmp>| -> Vec<u64> {
+                        s.position()
+                            .iter()
+                            .chain(s.velocity())
+                            .chain(s.acceleration())
+                            .chain([s.phase()].iter())
+                            .map(|v| v.to_bits())
+                            .collect()
+                    };
+                    assert_eq!(bits(&kept), bits(&rederived), "{integrator:?}, step {k}");
+                }
+            }
+        }
+    }
+
+    /// The stepper as it was before the derivatives were kept between steps, transcribed
+    /// directly: the forcing term as the dot product of the full row of eq (6) with each DOF's
+    /// weights, the phase advanced with `advance_phase` at every stage, every derivative
+    /// re-evaluated from the states at every step, outputs by division.
+    struct Reference {
+        dmp: DiscreteDmp,
+        integrator: Integrator,
+        dt: f64,
+        x: f64,
+        y: Vec<f64>,
+        z: Vec<f64>,
+        f: Vec<f64>,
+        past: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    }
+
+    impl Reference {
+        fn new(dmp: DiscreteDmp, integrator: Integrator, dt: f64, y0: &[f64]) -> Self {
+            let mut r = Self {
+                integrator,
+                dt,
+                x: 1.0,
+                y: y0.to_vec(),
+                z: vec![0.0; y0.len()],
+                f: vec![],
+                past: vec![],
+                dmp,
+            };
+            r.f = r.forcing(1.0);
+            r
+        }
+
+        fn forcing(&self, x: f64) -> Vec<f64> {
+            let mut row = vec![0.0; self.dmp.n_basis()];
+            self.dmp.basis().row(x, &mut row);
+            (0..self.dmp.dofs())
+                .map(|d| {
+                    row.iter()
+                        .zip(self.dmp.weights().dof(d))
+                        .map(|(a, b)| a * b)
+                        .sum()
+                })
+                .collect()
+        }
+
+        fn derivative(&self, y: &[f64], z: &[f64], f: &[f64]) -> (Vec<f64>, Vec<f64>) {
+            let g = self.dmp.gains();
+            let tau = self.dmp.tau();
+            let goal = self.dmp.goal();
+            let dy = z.iter().map(|z| z / tau).collect();
+            let dz = (0..y.len())
+                .map(|i| (g.alpha_z * (g.beta_z * (goal[i] - y[i]) - z[i]) + f[i]) / tau)
+                .collect();
+            (dy, dz)
+        }
+
+        fn step(&mut self) {
+            let (dt, tau) = (self.dt, self.dmp.tau());
+            let n = self.y.len();
+            let add = |a: &[f64], h: f64, b: &[f64]| -> Vec<f64> {
+                a.iter().zip(b).map(|(a, b)| a + h * b).collect()
+            };
+            let rk4 = self.integrator == Integrator::Rk4
+                || (self.integrator == Integrator::Abm4 && self.past.len() < 3);
+            if self.integrator == Integrator::Abm4 && self.past.len() < 3 {
+                self.past
+                    .insert(0, (self.y.clone(), self.z.clone(), self.f.clone()));
+            }
+            if self.integrator == Integrator::Euler {
+                let (dy, dz) = self.derivative(&self.y, &self.z, &self.f);
+                self.y = add(&self.y, dt, &dy);
+                self.z = add(&self.z, dt, &dz);
+                self.x = self.dmp.advance_phase(self.x, dt, tau);
+                self.f = self.forcing(self.x);
+            } else if rk4 {
+                let f_mid = self.forcing(self.dmp.advance_phase(self.x, 0.5 * dt, tau));
+                let x_end = self.dmp.advance_phase(self.x, dt, tau);
+                let f_end = self.forcing(x_end);
+                let k1 = self.derivative(&self.y, &self.z, &self.f);
+                let k2 = self.derivative(
+                    &add(&self.y, 0.5 * dt, &k1.0),
+                    &add(&self.z, 0.5 * dt, &k1.1),
+                    &f_mid,
+                );
+                let k3 = self.derivative(
+                    &add(&self.y, 0.5 * dt, &k2.0),
+                    &add(&self.z, 0.5 * dt, &k2.1),
+                    &f_mid,
+                );
+                let k4 =
+                    self.derivative(&add(&self.y, dt, &k3.0), &add(&self.z, dt, &k3.1), &f_end);
+                let s = dt / 6.0;
+                for i in 0..n {
+                    self.y[i] += s * (k1.0[i] + 2.0 * k2.0[i] + 2.0 * k3.0[i] + k4.0[i]);
+                    self.z[i] += s * (k1.1[i] + 2.0 * k2.1[i] + 2.0 * k3.1[i] + k4.1[i]);
+                }
+                self.x = x_end;
+                self.f = f_end;
+            } else {
+                let k0 = self.derivative(&self.y, &self.z, &self.f);
+                let ks: Vec<_> = self
+                    .past
+                    .iter()
+                    .map(|(y, z, f)| self.derivative(y, z, f))
+                    .collect();
+                let x_end = self.dmp.advance_phase(self.x, dt, tau);
+                let f_end = self.forcing(x_end);
+                let s = dt / 24.0;
+                // AB4 from the derivatives at t_n, t_{n-1}, t_{n-2}, t_{n-3}.
+                let ab = |x: &[f64], d: [&[f64]; 4]| -> Vec<f64> {
+                    (0..n)
+                        .map(|i| {
+                            x[i] + s
+                                * (55.0 * d[0][i] - 59.0 * d[1][i] + 37.0 * d[2][i] - 9.0 * d[3][i])
+                        })
+                        .collect()
+                };
+                let uy = ab(&self.y, [&k0.0, &ks[0].0, &ks[1].0, &ks[2].0]);
+                let uz = ab(&self.z, [&k0.1, &ks[0].1, &ks[1].1, &ks[2].1]);
+                let kp = self.derivative(&uy, &uz, &f_end);
+                self.past.pop();
+                self.past
+                    .insert(0, (self.y.clone(), self.z.clone(), self.f.clone()));
+                for i in 0..n {
+                    self.y[i] +=
+                        s * (9.0 * kp.0[i] + 19.0 * k0.0[i] - 5.0 * ks[0].0[i] + ks[1].0[i]);
+                    self.z[i] +=
+                        s * (9.0 * kp.1[i] + 19.0 * k0.1[i] - 5.0 * ks[0].1[i] + ks[1].1[i]);
+                }
+                self.x = x_end;
+                self.f = f_end;
+            }
+        }
+    }
+
+    /// Against the direct transcription of the stepper before the optimisations: the same
+    /// rollout of the fitted 7-DOF DMP to round-off, for every integrator, and the same
+    /// reproduction error of the demonstration (mean joint error, printed).
+    #[test]
+    fn rollout_matches_the_direct_transcription() {
+        let (dmp, demo, y0) = fitted_seven_dof();
+        let dt = 1.0 / 999.0;
+        for integrator in [Integrator::Euler, Integrator::Rk4, Integrator::Abm4] {
+            let out = rollout(dmp.clone(), integrator, dt, 999, &StartState::at_rest(&y0)).unwrap();
+            let mut r = Reference::new(dmp.clone(), integrator, dt, &y0);
+            let (mut diff, mut err_new, mut err_ref) = (0.0f64, 0.0, 0.0);
+            for j in 0..out.len() {
+                if j > 0 {
+                    r.step();
+                }
+                assert!((out.phases[j] - r.x).abs() <= 1e-16 * r.x);
+                for d in 0..7 {
+                    let (a, b) = (out.position(j)[d], r.y[d]);
+                    diff = diff.max((a - b).abs());
+                    err_new += (a - demo.position(j)[d]).abs();
+                    err_ref += (b - demo.position(j)[d]).abs();
+                }
+            }
+            let samples = (7 * out.len()) as f64;
+            let (err_new, err_ref) = (err_new / samples, err_ref / samples);
+            eprintln!(
+                "{integrator:?}: max |y - y_ref| {diff:.2e}; mean joint error {err_new:.6e} rad \
+                 (transcription {err_ref:.6e})"
+            );
+            assert!(diff < 1e-13, "{integrator:?}: {diff:e}");
+            assert!((err_new - err_ref).abs() <= 1e-3 * err_ref);
+        }
     }
 }

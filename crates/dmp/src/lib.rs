@@ -23,6 +23,7 @@ pub mod library;
 pub mod lwr;
 pub mod normal;
 pub mod phase;
+pub mod quintic;
 pub mod rls;
 pub mod trajectory;
 

@@ -25,7 +25,21 @@ impl DiscretePhase {
     /// Advances `x` by `dt` with tau held constant over the step.
     #[inline]
     pub fn advance(&self, x: f64, dt: f64, tau: f64) -> f64 {
-        x * (-self.alpha_x * dt / tau).exp()
+        Self::advance_by(x, self.step_factor(dt, tau))
+    }
+
+    /// The factor `exp(-alpha_x dt / tau)` by which `x` shrinks over a step of `dt`; constant
+    /// for a fixed step and tau, so a stepper computes it once.
+    #[inline]
+    pub fn step_factor(&self, dt: f64, tau: f64) -> f64 {
+        (-self.alpha_x * dt / tau).exp()
+    }
+
+    /// `x` after a step whose [`DiscretePhase::step_factor`] is `factor`; equals
+    /// [`DiscretePhase::advance`] bit for bit.
+    #[inline]
+    pub fn advance_by(x: f64, factor: f64) -> f64 {
+        x * factor
     }
 }
 
@@ -44,7 +58,20 @@ impl PeriodicPhase {
     /// long runs keep full precision in the basis evaluation.
     #[inline]
     pub fn advance(&self, phi: f64, dt: f64, tau: f64) -> f64 {
-        wrap_angle(phi + dt / tau)
+        Self::advance_by(phi, Self::step_angle(dt, tau))
+    }
+
+    /// The angle `Omega dt = dt / tau` the phase turns through in a step of `dt`.
+    #[inline]
+    pub fn step_angle(dt: f64, tau: f64) -> f64 {
+        dt / tau
+    }
+
+    /// `phi` after turning through `angle` (see [`PeriodicPhase::step_angle`]), wrapped to
+    /// `[0, 2 pi)`; equals [`PeriodicPhase::advance`] bit for bit.
+    #[inline]
+    pub fn advance_by(phi: f64, angle: f64) -> f64 {
+        wrap_angle(phi + angle)
     }
 }
 
@@ -70,6 +97,23 @@ mod tests {
             x = p.advance(x, 1.5e-3, 1.5);
         }
         assert!((x - (-2.0f64).exp()).abs() < 1e-13);
+    }
+
+    #[test]
+    fn precomputed_increments_advance_like_advance() {
+        let p = DiscretePhase { alpha_x: 2.0 };
+        let (mut x, mut y) = (1.0, 1.0);
+        let (mut phi, mut psi) = (0.3, 0.3);
+        let f = p.step_factor(1e-3, 0.7);
+        let a = PeriodicPhase::step_angle(1e-3, 0.7);
+        for _ in 0..5000 {
+            x = p.advance(x, 1e-3, 0.7);
+            y = DiscretePhase::advance_by(y, f);
+            phi = PeriodicPhase.advance(phi, 1e-3, 0.7);
+            psi = PeriodicPhase::advance_by(psi, a);
+            assert_eq!(x.to_bits(), y.to_bits());
+            assert_eq!(phi.to_bits(), psi.to_bits());
+        }
     }
 
     #[test]

@@ -1,5 +1,10 @@
 //! A small typed client of the dmplab services over Zenoh, used by the CLI, the robot agents and
 //! the tests. Any other Zenoh client can do the same with the keys of docs/keyspace.md.
+//!
+//! Reads and generalize requests are retried (same payload, so the same request id) when a get
+//! ends without any reply, e.g. because the generalizer replica that was to answer died while
+//! the query was in flight (see docs/ARCHITECTURE.md, "Replicas"). Writes (store, delete) are
+//! not retried: a store whose library died mid-request may have been committed.
 
 use crate::wire::{self, error};
 use dmplab_proto::codec::{Format, decode, encode};
@@ -11,12 +16,35 @@ use zenoh::Session;
 /// Default time a request waits for its answer.
 pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(10);
 
+/// Default number of retries of an idempotent request whose get ended without a reply.
+pub const DEFAULT_RETRIES: usize = 2;
+
+/// Waits before the first, second, ... retry (the last one repeats).
+const RETRY_BACKOFF: [Duration; 2] = [Duration::from_millis(100), Duration::from_millis(400)];
+
 /// A client on an open session.
 #[derive(Clone)]
 pub struct Client {
     session: Session,
     timeout: Duration,
     format: Format,
+    retries: usize,
+}
+
+/// Why one attempt failed.
+enum Failure {
+    /// No reply at all (nobody answered, or the answering service went away): worth a retry.
+    NoReply(v1::Error),
+    /// Any other failure: final.
+    Final(v1::Error),
+}
+
+impl Failure {
+    fn into_error(self) -> v1::Error {
+        match self {
+            Failure::NoReply(e) | Failure::Final(e) => e,
+        }
+    }
 }
 
 impl Client {
@@ -25,11 +53,20 @@ impl Client {
             session,
             timeout: DEFAULT_TIMEOUT,
             format: Format::Protobuf,
+            retries: DEFAULT_RETRIES,
         }
     }
 
+    /// The whole time a request may take, retries included.
     pub fn with_timeout(mut self, timeout: Duration) -> Self {
         self.timeout = timeout;
+        self
+    }
+
+    /// How often an idempotent request (reads, generalize) is sent again, with the same payload,
+    /// when its get ends without any reply; 0 disables retries.
+    pub fn with_retries(mut self, retries: usize) -> Self {
+        self.retries = retries;
         self
     }
 
@@ -43,7 +80,7 @@ impl Client {
         &self.session
     }
 
-    /// One request/reply round trip: the first reply, decoded.
+    /// One request/reply round trip: the first reply, decoded. Not retried.
     pub async fn request<Req, Rep>(
         &self,
         key: &str,
@@ -53,8 +90,55 @@ impl Client {
         Req: prost::Message + serde::Serialize,
         Rep: prost::Message + Default + serde::de::DeserializeOwned,
     {
+        self.attempt(key, request, self.timeout)
+            .await
+            .map_err(Failure::into_error)
+    }
+
+    /// [`Client::request`] for idempotent requests: sent again (same payload, hence the same
+    /// request id) up to `retries` times when a get ends without a reply, within the timeout.
+    pub async fn request_idempotent<Req, Rep>(
+        &self,
+        key: &str,
+        request: Option<&Req>,
+    ) -> Result<Rep, v1::Error>
+    where
+        Req: prost::Message + serde::Serialize,
+        Rep: prost::Message + Default + serde::de::DeserializeOwned,
+    {
+        let deadline = tokio::time::Instant::now() + self.timeout;
+        let mut retry = 0;
+        loop {
+            let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+            match self.attempt(key, request, left).await {
+                Ok(reply) => return Ok(reply),
+                Err(Failure::NoReply(e)) if retry < self.retries => {
+                    let pause = RETRY_BACKOFF[retry.min(RETRY_BACKOFF.len() - 1)];
+                    let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+                    if left <= pause {
+                        return Err(e);
+                    }
+                    tracing::debug!(key, retry, "no reply; sending the request again");
+                    tokio::time::sleep(pause).await;
+                    retry += 1;
+                }
+                Err(f) => return Err(f.into_error()),
+            }
+        }
+    }
+
+    async fn attempt<Req, Rep>(
+        &self,
+        key: &str,
+        request: Option<&Req>,
+        timeout: Duration,
+    ) -> Result<Rep, Failure>
+    where
+        Req: prost::Message + serde::Serialize,
+        Rep: prost::Message + Default + serde::de::DeserializeOwned,
+    {
         let unavailable = |what: String| error(ErrorCode::Unavailable, what, "");
-        let mut get = self.session.get(key).timeout(self.timeout);
+        let mut get = self.session.get(key).timeout(timeout);
         if let Some(r) = request {
             get = get
                 .payload(encode(self.format, r))
@@ -63,31 +147,31 @@ impl Client {
             get = self
                 .session
                 .get(format!("{key}?format=json"))
-                .timeout(self.timeout);
+                .timeout(timeout);
         }
         let replies = get
             .await
-            .map_err(|e| unavailable(format!("get {key}: {e}")))?;
+            .map_err(|e| Failure::Final(unavailable(format!("get {key}: {e}"))))?;
         let reply = replies.recv_async().await.map_err(|_| {
-            unavailable(format!(
+            Failure::NoReply(unavailable(format!(
                 "no service answered {key} within {:?}",
                 self.timeout
-            ))
+            )))
         })?;
         match reply.result() {
             Ok(sample) => {
                 let bytes = sample.payload().to_bytes();
                 let format = wire::format_of(sample.encoding(), &bytes);
-                decode(format, &bytes).map_err(|e| wire::malformed(&e))
+                decode(format, &bytes).map_err(|e| Failure::Final(wire::malformed(&e)))
             }
-            Err(e) => Err(error(
+            Err(e) => Err(Failure::Final(error(
                 ErrorCode::Internal,
                 format!(
                     "{key} answered with an error: {}",
                     String::from_utf8_lossy(&e.payload().to_bytes())
                 ),
                 "",
-            )),
+            ))),
         }
     }
 
@@ -115,13 +199,13 @@ impl Client {
     }
 
     pub async fn tasks(&self) -> Result<v1::TaskList, v1::Error> {
-        self.request::<v1::TaskList, _>(&keys::library_tasks(), None)
+        self.request_idempotent::<v1::TaskList, _>(&keys::library_tasks(), None)
             .await
     }
 
     pub async fn snapshot(&self, task: &str) -> Result<v1::TaskSnapshot, v1::Error> {
         let reply: v1::TaskSnapshotReply = self
-            .request::<v1::TaskList, _>(&keys::library_examples(task), None)
+            .request_idempotent::<v1::TaskList, _>(&keys::library_examples(task), None)
             .await?;
         match reply.result {
             Some(v1::task_snapshot_reply::Result::Snapshot(s)) => Ok(s),
@@ -130,13 +214,14 @@ impl Client {
         }
     }
 
-    /// Asks the generalizer for a policy by `get`.
+    /// Asks the generalizer for a policy by `get` (retried with the same request id when no
+    /// replica answers, see [`Client::request_idempotent`]).
     pub async fn generalize(
         &self,
         request: &v1::GeneralizeRequest,
     ) -> Result<v1::Policy, v1::Error> {
         let reply: v1::GeneralizeReply = self
-            .request(&keys::generalizer_query(&request.task), Some(request))
+            .request_idempotent(&keys::generalizer_query(&request.task), Some(request))
             .await?;
         match reply.result {
             Some(v1::generalize_reply::Result::Policy(p)) => Ok(p),

@@ -10,6 +10,7 @@ pub mod convert;
 pub mod goal_model;
 pub mod import;
 pub mod session;
+pub mod task_model;
 pub mod wire;
 
 pub use session::SessionArgs;

@@ -9,8 +9,7 @@
 //! task; model builds and queries run on the blocking pool, so a slow build never delays queries
 //! of other tasks and many queries are served in parallel.
 
-pub mod model;
 pub mod service;
 
-pub use model::{ModelCache, TaskModel};
+pub use dmplab_service::task_model::{ModelCache, TaskModel};
 pub use service::{GeneralizerService, serve};

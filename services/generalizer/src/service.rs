@@ -1,16 +1,29 @@
 //! The generalizer's Zenoh shell.
+//!
+//! **Replicas.** Several generalizers may serve the same key space. Each watches the liveliness
+//! tokens `dmplab/alive/generalizer/*` and answers a request (put or get) only if it wins the
+//! rendezvous (highest-random-weight) hash of the request over the live instances it sees, so
+//! under normal operation every request is answered once. A put request that another replica
+//! won is remembered until its answer shows up on `dmplab/policies/...`; if that replica's token
+//! disappears first, the request is re-hashed over the survivors and the new winner answers it.
+//! A get whose winner dies is retried by the client (same request id). Answers are deterministic
+//! for a library version, so a duplicate (possible only while the replicas' views differ, e.g.
+//! just after one starts) carries the same request id and the same policy. See
+//! docs/ARCHITECTURE.md ("Replicas").
 
-use crate::model::ModelCache;
+use dmplab_service::task_model::ModelCache;
 use dmplab_proto::codec::{Format, decode, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode};
 use dmplab_service::client::Client;
 use dmplab_service::convert::{self, PolicyContext};
 use dmplab_service::wire::{self, decode_payload, error, malformed};
-use std::sync::Arc;
-use std::time::Instant;
-use tracing::{info, warn};
+use std::collections::{BTreeSet, HashMap, HashSet};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tracing::{debug, info, warn};
 use zenoh::Session;
+use zenoh::sample::{Sample, SampleKind};
 
 /// A running generalizer; dropping it stops it.
 pub struct GeneralizerService {
@@ -31,9 +44,11 @@ struct Shared {
     client: Client,
     cache: ModelCache,
     instance: String,
+    replicas: Replicas,
 }
 
-/// Starts a generalizer named `instance` on `session`.
+/// Starts a generalizer named `instance` on `session`. Instance names must be unique among the
+/// replicas (they are hashed to share the requests out).
 pub async fn serve(session: Session, instance: &str) -> anyhow::Result<GeneralizerService> {
     let shared = Arc::new(Shared {
         // Shorter than a client's default wait, so "library unavailable" reaches the client.
@@ -41,9 +56,55 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
         session: session.clone(),
         cache: ModelCache::default(),
         instance: instance.to_string(),
+        replicas: Replicas::new(instance),
     });
     let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
     let mut tasks = Vec::new();
+
+    // Who is alive: first the watch (so no change is missed), then the current tokens.
+    let alive = session
+        .liveliness()
+        .declare_subscriber(keys::alive("generalizer", "*"))
+        .history(true)
+        .await
+        .map_err(z)?;
+    {
+        let shared = shared.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Ok(sample) = alive.recv_async().await {
+                let Some(name) = keys::chunk(sample.key_expr().as_str(), 3).map(str::to_string)
+                else {
+                    continue;
+                };
+                match sample.kind() {
+                    SampleKind::Put => shared.replicas.joined(&name),
+                    SampleKind::Delete => {
+                        if shared.replicas.left(&name) {
+                            let shared = shared.clone();
+                            tokio::spawn(async move { shared.take_over(&name).await });
+                        }
+                    }
+                }
+            }
+        }));
+    }
+    match session
+        .liveliness()
+        .get(keys::alive("generalizer", "*"))
+        .timeout(Duration::from_secs(3))
+        .await
+    {
+        Ok(replies) => {
+            while let Ok(reply) = replies.recv_async().await {
+                if let Ok(sample) = reply.result()
+                    && let Some(name) = keys::chunk(sample.key_expr().as_str(), 3)
+                {
+                    shared.replicas.found(name);
+                }
+            }
+        }
+        Err(e) => warn!(error = %e, "liveliness query failed; starting with a partial view"),
+    }
 
     let changes = session
         .declare_subscriber(keys::library_changed("*"))
@@ -63,6 +124,24 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
         }));
     }
 
+    // Answers to put requests, whoever sent them: they settle the requests this replica left to
+    // another one.
+    let answers = session
+        .declare_subscriber(keys::policy("*", "*"))
+        .await
+        .map_err(z)?;
+    {
+        let shared = shared.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Ok(sample) = answers.recv_async().await {
+                let key = sample.key_expr().as_str();
+                if let (Some(task), Some(id)) = (keys::chunk(key, 2), keys::chunk(key, 3)) {
+                    shared.replicas.answered(&route_key(task, id));
+                }
+            }
+        }));
+    }
+
     let requests = session
         .declare_subscriber(keys::generalizer_query("*"))
         .await
@@ -72,41 +151,7 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
         tasks.push(tokio::spawn(async move {
             while let Ok(sample) = requests.recv_async().await {
                 let shared = shared.clone();
-                tokio::spawn(async move {
-                    let key = sample.key_expr().as_str().to_string();
-                    let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
-                    let (format, decoded) = decode_payload::<v1::GeneralizeRequest>(
-                        sample.encoding(),
-                        Some(sample.payload()),
-                    );
-                    let (request_id, robot, reply) = match decoded {
-                        Err(e) => (
-                            String::new(),
-                            String::new(),
-                            failure(String::new(), malformed(&e)),
-                        ),
-                        Ok(request) => {
-                            let (id, robot) = (request.request_id.clone(), request.robot.clone());
-                            (id, robot, shared.answer(&task, request, true).await)
-                        }
-                    };
-                    // An unusable request id cannot name a policy key: answer on a fixed one.
-                    let id_chunk = if keys::check_id("request_id", &request_id).is_ok() {
-                        request_id.as_str()
-                    } else {
-                        "invalid-request-id"
-                    };
-                    shared
-                        .publish(&keys::policy(&task, id_chunk), format, &reply)
-                        .await;
-                    if let Some(v1::generalize_reply::Result::Policy(policy)) = &reply.result
-                        && !robot.is_empty()
-                    {
-                        shared
-                            .publish(&keys::robot_trajectory(&robot), format, policy)
-                            .await;
-                    }
-                });
+                tokio::spawn(async move { shared.on_put(sample, false).await });
             }
         }));
     }
@@ -126,6 +171,17 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
                     let encoding = query.encoding().cloned().unwrap_or_default();
                     let (format, decoded) =
                         decode_payload::<v1::GeneralizeRequest>(&encoding, query.payload());
+                    let route = match &decoded {
+                        Ok(r) if !r.request_id.is_empty() => route_key(&task, &r.request_id),
+                        _ => payload_route_key(
+                            &key,
+                            &query.payload().map(|p| p.to_bytes()).unwrap_or_default(),
+                        ),
+                    };
+                    if !shared.replicas.wins(&route) {
+                        // Another replica answers; dropping the query finalizes our part.
+                        return;
+                    }
                     let reply = match decoded {
                         Err(e) => failure(String::new(), malformed(&e)),
                         Ok(request) => {
@@ -159,11 +215,205 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
         .declare_token(keys::alive("generalizer", instance))
         .await
         .map_err(z)?;
-    info!(instance, "generalizer ready");
+    info!(
+        instance,
+        replicas = shared.replicas.count(),
+        "generalizer ready"
+    );
     Ok(GeneralizerService {
         tasks,
         _token: token,
     })
+}
+
+/// How long a put request left to another replica is remembered (for a take-over should that
+/// replica die before answering), and how long a seen answer is remembered.
+const PENDING_TTL: Duration = Duration::from_secs(60);
+
+/// Time given to answers already in flight from a replica whose token just disappeared.
+const TAKE_OVER_GRACE: Duration = Duration::from_millis(250);
+
+/// The string hashed to pick the replica of a request with an id.
+fn route_key(task: &str, request_id: &str) -> String {
+    format!("{task}/{request_id}")
+}
+
+/// The string hashed for a request without a (decodable) id: its key and payload.
+fn payload_route_key(key: &str, payload: &[u8]) -> String {
+    format!("{key}#{:016x}", fnv1a(&[payload]))
+}
+
+/// 64-bit FNV-1a over the concatenated parts: stable across processes, machines and versions
+/// (unlike std's randomly keyed hasher), which the replicas rely on to agree.
+fn fnv1a(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for part in parts {
+        for &b in *part {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// The rendezvous weight of `instance` for `key`: FNV-1a of both, passed through the splitmix64
+/// finalizer so nearby names and ids give unrelated weights.
+pub fn rendezvous_weight(instance: &str, key: &str) -> u64 {
+    let mut z = fnv1a(&[instance.as_bytes(), &[0xff], key.as_bytes()]);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// The instance among `live` that answers `key`: the highest weight (ties: the greater name).
+pub fn rendezvous_winner<'a>(
+    live: impl IntoIterator<Item = &'a str>,
+    key: &str,
+) -> Option<&'a str> {
+    live.into_iter()
+        .max_by_key(|name| (rendezvous_weight(name, key), *name))
+}
+
+/// A put request this replica did not win, kept until its answer is seen.
+struct Pending {
+    winner: String,
+    sample: Sample,
+    at: Instant,
+}
+
+#[derive(Default)]
+struct View {
+    /// The live generalizer instances, this one included.
+    live: BTreeSet<String>,
+    /// Instances whose token disappeared (so a late liveliness-query reply cannot revive them).
+    gone: HashSet<String>,
+    /// Put requests won by another replica and not answered yet, by route key.
+    pending: HashMap<String, Pending>,
+    /// Route keys whose answer was seen, with when.
+    answered: HashMap<String, Instant>,
+    last_prune: Option<Instant>,
+}
+
+/// This replica's view of the others.
+struct Replicas {
+    me: String,
+    view: Mutex<View>,
+}
+
+impl Replicas {
+    fn new(me: &str) -> Self {
+        let mut view = View::default();
+        view.live.insert(me.to_string());
+        Self {
+            me: me.to_string(),
+            view: Mutex::new(view),
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, View> {
+        self.view.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn count(&self) -> usize {
+        self.lock().live.len()
+    }
+
+    /// A token appeared.
+    fn joined(&self, name: &str) {
+        let mut v = self.lock();
+        v.gone.remove(name);
+        if v.live.insert(name.to_string()) {
+            debug!(replica = name, live = v.live.len(), "generalizer replica joined");
+        }
+    }
+
+    /// A liveliness-query reply: counts unless the token already disappeared.
+    fn found(&self, name: &str) {
+        let mut v = self.lock();
+        if !v.gone.contains(name) {
+            v.live.insert(name.to_string());
+        }
+    }
+
+    /// A token disappeared; true if it was another live replica.
+    fn left(&self, name: &str) -> bool {
+        if name == self.me {
+            return false;
+        }
+        let mut v = self.lock();
+        v.gone.insert(name.to_string());
+        let was = v.live.remove(name);
+        if was {
+            info!(
+                replica = name,
+                live = v.live.len(),
+                "generalizer replica left"
+            );
+        }
+        was
+    }
+
+    fn winner(&self, key: &str) -> String {
+        let v = self.lock();
+        rendezvous_winner(v.live.iter().map(String::as_str), key)
+            .unwrap_or(&self.me)
+            .to_string()
+    }
+
+    fn wins(&self, key: &str) -> bool {
+        self.winner(key) == self.me
+    }
+
+    /// Remembers a put request `winner` is to answer (unless its answer was already seen).
+    fn defer(&self, key: String, winner: String, sample: Sample) {
+        let mut v = self.lock();
+        let now = Instant::now();
+        if v.last_prune.is_none_or(|t| now - t > Duration::from_secs(1)) {
+            v.pending.retain(|_, p| now - p.at < PENDING_TTL);
+            v.answered.retain(|_, t| now - *t < PENDING_TTL);
+            v.last_prune = Some(now);
+        }
+        if !v.answered.contains_key(&key) {
+            v.pending.insert(
+                key,
+                Pending {
+                    winner,
+                    sample,
+                    at: now,
+                },
+            );
+        }
+    }
+
+    fn answered(&self, key: &str) {
+        let mut v = self.lock();
+        v.pending.remove(key);
+        v.answered.insert(key.to_string(), Instant::now());
+    }
+
+    /// The pending requests `dead` was to answer that now fall to this replica; the others are
+    /// handed to their new winner (in case it dies too).
+    fn inherit(&self, dead: &str) -> Vec<Sample> {
+        let mut v = self.lock();
+        let View { live, pending, .. } = &mut *v;
+        let mut mine = Vec::new();
+        pending.retain(|key, p| {
+            if p.winner != dead {
+                return true;
+            }
+            let winner = rendezvous_winner(live.iter().map(String::as_str), key)
+                .unwrap_or(&self.me)
+                .to_string();
+            if winner == self.me {
+                mine.push(p.sample.clone());
+                false
+            } else {
+                p.winner = winner;
+                true
+            }
+        });
+        mine
+    }
 }
 
 fn failure(request_id: String, e: v1::Error) -> v1::GeneralizeReply {
@@ -174,6 +424,73 @@ fn failure(request_id: String, e: v1::Error) -> v1::GeneralizeReply {
 }
 
 impl Shared {
+    /// A put request: answered (policy key, and the robot's trajectory key) if this replica wins
+    /// it or `take_over` is set; otherwise remembered until its answer is seen.
+    async fn on_put(&self, sample: Sample, take_over: bool) {
+        let key = sample.key_expr().as_str().to_string();
+        let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
+        let (format, decoded) =
+            decode_payload::<v1::GeneralizeRequest>(sample.encoding(), Some(sample.payload()));
+        let id_ok = matches!(&decoded, Ok(r) if keys::check_id("request_id", &r.request_id).is_ok());
+        let route = match &decoded {
+            Ok(r) if id_ok => route_key(&task, &r.request_id),
+            _ => payload_route_key(&key, &sample.payload().to_bytes()),
+        };
+        if !take_over {
+            let winner = self.replicas.winner(&route);
+            if winner != self.instance {
+                // Requests without a usable id are answered on a shared key: not tracked.
+                if id_ok {
+                    self.replicas.defer(route, winner, sample);
+                }
+                return;
+            }
+        }
+        let (request_id, robot, reply) = match decoded {
+            Err(e) => (
+                String::new(),
+                String::new(),
+                failure(String::new(), malformed(&e)),
+            ),
+            Ok(request) => {
+                let (id, robot) = (request.request_id.clone(), request.robot.clone());
+                (id, robot, self.answer(&task, request, true).await)
+            }
+        };
+        // An unusable request id cannot name a policy key: answer on a fixed one.
+        let id_chunk = if id_ok {
+            request_id.as_str()
+        } else {
+            "invalid-request-id"
+        };
+        self.publish(&keys::policy(&task, id_chunk), format, &reply)
+            .await;
+        if let Some(v1::generalize_reply::Result::Policy(policy)) = &reply.result
+            && !robot.is_empty()
+        {
+            self.publish(&keys::robot_trajectory(&robot), format, policy)
+                .await;
+        }
+    }
+
+    /// `dead` left: answer the put requests it had not answered that now fall to this replica.
+    async fn take_over(self: Arc<Self>, dead: &str) {
+        // Answers `dead` sent just before it went may still be on their way.
+        tokio::time::sleep(TAKE_OVER_GRACE).await;
+        let inherited = self.replicas.inherit(dead);
+        if !inherited.is_empty() {
+            info!(
+                replica = dead,
+                requests = inherited.len(),
+                "taking over unanswered requests"
+            );
+        }
+        for sample in inherited {
+            let shared = self.clone();
+            tokio::spawn(async move { shared.on_put(sample, true).await });
+        }
+    }
+
     async fn publish<M: prost::Message + serde::Serialize>(
         &self,
         key: &str,

@@ -1,10 +1,13 @@
-//! Task models cached by (task, library version).
+//! A task's model: its examples validated into a `dmp::TaskLibrary` (sufficient statistics and
+//! GPR fit) plus the wire facts that go with it. Built by the generalizer for every task version
+//! and by robot agents (through [`ModelCache`], which fetches, builds and caches them by task
+//! and library version) that re-generalize inside their control loop (Section III-C, issue 6).
 
+use crate::client::Client;
+use crate::convert;
+use crate::wire::error;
 use dmp::{Generalized, TaskLibrary};
 use dmplab_proto::v1::{self, ErrorCode};
-use dmplab_service::client::Client;
-use dmplab_service::convert;
-use dmplab_service::wire::error;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use tokio::sync::OnceCell;

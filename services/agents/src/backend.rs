@@ -1,0 +1,176 @@
+//! The robot behind an agent. A real driver implements [`Backend`]; [`SimRobot`] is the
+//! simulated one the product ships with.
+//!
+//! The contract is what a position-controlled industrial or humanoid arm offers at its servo
+//! rate: read the joint state, command joint positions and velocities once per period, and say
+//! when a command breaks a limit. The agent never calls the backend from async code: only its
+//! servo thread does, once per tick.
+
+use dmplab_robots::JointLimit;
+use std::time::Duration;
+
+/// Joint positions (rad) and velocities (rad/s) of every joint of the robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointState {
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+}
+
+impl JointState {
+    pub fn at_rest(position: Vec<f64>) -> Self {
+        let velocity = vec![0.0; position.len()];
+        Self { position, velocity }
+    }
+}
+
+/// Which limit a command broke.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitKind {
+    Position,
+    Velocity,
+}
+
+impl LimitKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            LimitKind::Position => "position",
+            LimitKind::Velocity => "velocity",
+        }
+    }
+}
+
+/// A command outside a joint's limits: the joint, the value asked for and the bound it broke.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitViolation {
+    pub joint: usize,
+    pub kind: LimitKind,
+    pub value: f64,
+    pub bound: f64,
+}
+
+/// Checks `position` and `velocity` of every joint against `limits`; the first violation found.
+/// A relative slack of 1e-9 keeps a trajectory that ends exactly on a bound legal.
+pub fn check_limits(
+    limits: &[JointLimit],
+    position: &[f64],
+    velocity: &[f64],
+) -> Option<LimitViolation> {
+    const SLACK: f64 = 1e-9;
+    for (joint, ((l, &p), &v)) in limits.iter().zip(position).zip(velocity).enumerate() {
+        if !(p >= l.lower - SLACK && p <= l.upper + SLACK) {
+            let bound = if p < l.lower { l.lower } else { l.upper };
+            return Some(LimitViolation {
+                joint,
+                kind: LimitKind::Position,
+                value: p,
+                bound,
+            });
+        }
+        if !(v.abs() <= l.max_velocity * (1.0 + SLACK)) {
+            return Some(LimitViolation {
+                joint,
+                kind: LimitKind::Velocity,
+                value: v,
+                bound: l.max_velocity.copysign(v),
+            });
+        }
+    }
+    None
+}
+
+/// A robot driven at a fixed servo period.
+pub trait Backend: Send {
+    /// Number of joints (the length of every state and command).
+    fn dof(&self) -> usize;
+    fn limits(&self) -> &[JointLimit];
+    fn servo_period(&self) -> Duration;
+    /// The measured joint state, written into `state` (allocation-free).
+    fn read(&mut self, state: &mut JointState);
+    /// Commands the joints for the next period. A command outside the limits is not executed:
+    /// the robot holds its last legal command and the violation is returned.
+    fn command(&mut self, position: &[f64], velocity: &[f64]) -> Result<(), LimitViolation>;
+}
+
+/// A simulated robot with ideal position tracking: each legal command is the joint state one
+/// period later, as for a stiff position-controlled arm whose servo loop is faster than ours.
+/// (Tracking dynamics belong to a real driver; with ideal tracking the executed motion is the
+/// DMP's own, which is what the execution tests check.)
+#[derive(Debug, Clone)]
+pub struct SimRobot {
+    limits: Vec<JointLimit>,
+    period: Duration,
+    state: JointState,
+}
+
+impl SimRobot {
+    /// A robot at rest at `home`. Panics never; a `home` of the wrong length is padded/truncated
+    /// by the caller's model (the models give one entry per joint).
+    pub fn new(limits: Vec<JointLimit>, period: Duration, home: Vec<f64>) -> Self {
+        Self {
+            limits,
+            period,
+            state: JointState::at_rest(home),
+        }
+    }
+}
+
+impl Backend for SimRobot {
+    fn dof(&self) -> usize {
+        self.limits.len()
+    }
+
+    fn limits(&self) -> &[JointLimit] {
+        &self.limits
+    }
+
+    fn servo_period(&self) -> Duration {
+        self.period
+    }
+
+    fn read(&mut self, state: &mut JointState) {
+        state.position.clone_from(&self.state.position);
+        state.velocity.clone_from(&self.state.velocity);
+    }
+
+    fn command(&mut self, position: &[f64], velocity: &[f64]) -> Result<(), LimitViolation> {
+        if let Some(v) = check_limits(&self.limits, position, velocity) {
+            self.state.velocity.iter_mut().for_each(|v| *v = 0.0);
+            return Err(v);
+        }
+        self.state.position.copy_from_slice(position);
+        self.state.velocity.copy_from_slice(velocity);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn limits() -> Vec<JointLimit> {
+        vec![
+            JointLimit {
+                lower: -1.0,
+                upper: 1.0,
+                max_velocity: 2.0,
+            };
+            2
+        ]
+    }
+
+    #[test]
+    fn legal_commands_are_tracked_and_illegal_ones_held() {
+        let mut robot = SimRobot::new(limits(), Duration::from_millis(1), vec![0.0, 0.0]);
+        let mut s = JointState::at_rest(vec![0.0; 2]);
+        robot.command(&[0.5, -0.5], &[1.0, -1.0]).unwrap();
+        robot.read(&mut s);
+        assert_eq!(s.position, vec![0.5, -0.5]);
+        let err = robot.command(&[0.5, 1.5], &[0.0, 0.0]).unwrap_err();
+        assert_eq!((err.joint, err.kind, err.bound), (1, LimitKind::Position, 1.0));
+        let err = robot.command(&[0.5, 0.0], &[-3.0, 0.0]).unwrap_err();
+        assert_eq!((err.joint, err.kind, err.bound), (0, LimitKind::Velocity, -2.0));
+        robot.read(&mut s);
+        assert_eq!(s.position, vec![0.5, -0.5], "illegal commands are not executed");
+        assert!(check_limits(&limits(), &[f64::NAN, 0.0], &[0.0, 0.0]).is_some());
+    }
+}

@@ -1,0 +1,24 @@
+//! Robot agents (issue 6): each drives one robot behind a [`backend::Backend`] (a simulated
+//! one here, a real driver later), executes the DMP policies published on its trajectory key
+//! with the core's ABM stepper at the servo rate, and publishes execution feedback and a final
+//! report per request.
+//!
+//! Module map: `robot` (which robot: model, servo rate, settings), `backend` (the driver trait
+//! and the simulated robot), `plan` (validation of a received policy, off the servo thread),
+//! `motion` (the stepper over either DMP kind), `servo` (the real-time loop), `evaluate` (task
+//! outcomes: reach error, ball landing, drum height), `vision` (the humanoid's simulated stereo
+//! vision publishing target updates), `service` (the Zenoh shell).
+
+pub mod backend;
+pub mod evaluate;
+pub mod motion;
+pub mod plan;
+pub mod robot;
+pub mod reports;
+pub mod servo;
+pub mod service;
+pub mod vision;
+
+pub use backend::{Backend, JointState, SimRobot};
+pub use robot::{AgentSettings, RobotKind};
+pub use service::{AgentConfig, AgentService, serve, serve_with};

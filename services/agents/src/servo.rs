@@ -1,0 +1,490 @@
+//! The servo thread: one OS thread per agent that owns the backend and, once per servo period,
+//! reads the robot, advances the running execution by one step and commands the joints.
+//!
+//! Nothing on this thread waits on the network. Plans arrive already validated (`plan.rs`);
+//! target updates and re-generalized weights arrive on a channel drained at the start of each
+//! tick; feedback and reports leave on channels to the async side, which publishes them. The
+//! per-tick path (goal model, ABM step, command) does not allocate; feedback messages (50 Hz)
+//! and reports do.
+
+use crate::backend::{Backend, JointState, LimitViolation};
+use crate::evaluate::{Outcome, landing};
+use crate::motion::Motion;
+use crate::plan::Plan;
+use dmp::{StartState, Weights};
+use dmplab_proto::codec::Format;
+use dmplab_proto::v1::{self, ExecutionStatus};
+use dmplab_robots::Kinematics;
+use dmplab_robots::nalgebra::{DVector, Vector3};
+use std::sync::mpsc::{Receiver, TryRecvError};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// What the async side sends the servo thread.
+#[derive(Debug)]
+pub enum Command {
+    /// Start a plan, preempting the running execution.
+    Execute(Box<Plan>),
+    /// A new value of the query (e.g. the object position from vision), with the ground truth
+    /// when a simulation knows it.
+    Target {
+        query: Vec<f64>,
+        truth: Option<Vector3<f64>>,
+    },
+    /// Re-generalized shape weights for the named request, and how long that took.
+    Weights {
+        request_id: String,
+        query: Vec<f64>,
+        weights: Weights,
+        compute_us: f64,
+    },
+    Shutdown,
+}
+
+/// What the servo thread publishes, in the format of the policy it concerns.
+#[derive(Debug, Clone)]
+pub enum Event {
+    Feedback(v1::ExecutionFeedback, Format),
+    Report(Box<v1::ExecutionReport>, Format),
+}
+
+/// The servo state the async side reads to validate a new plan.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    pub state: JointState,
+    pub busy: bool,
+    /// The query the running execution's weights were generalized for, and its request.
+    pub weights_query: Option<(String, Vec<f64>)>,
+}
+
+/// Everything the servo thread owns.
+pub struct Servo {
+    pub robot: String,
+    pub backend: Box<dyn Backend>,
+    pub kinematics: Arc<dyn Kinematics>,
+    pub feedback_hz: f64,
+    pub commands: Receiver<Command>,
+    pub feedback: tokio::sync::mpsc::Sender<Event>,
+    pub reports: tokio::sync::mpsc::UnboundedSender<Event>,
+    pub snapshot: Arc<Mutex<Snapshot>>,
+}
+
+enum Stage {
+    /// The move onto the DMP's start (`plan.approach`); `t` counts from its beginning.
+    Approach { t: f64 },
+    Moving(Motion),
+}
+
+/// One execution on the servo thread: the approach move, then the DMP. Public for the servo
+/// benchmark; agents drive it through [`Servo`].
+pub struct Execution {
+    plan: Box<Plan>,
+    stage: Stage,
+    /// Time since the execution started (approach included).
+    elapsed: f64,
+    started: Instant,
+    start_latency: f64,
+    /// Latest query from the target stream, and whether it changed since the goal was set.
+    query: Vec<f64>,
+    query_changed: bool,
+    truth: Option<Vector3<f64>>,
+    goal: Vec<f64>,
+    weights_query: Vec<f64>,
+    released: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// The hand's (time, position, velocity) at the previous tick, to release a throw at its
+    /// exact time by interpolating between the two ticks around it.
+    previous_hand: Option<(f64, Vector3<f64>, Vector3<f64>)>,
+    /// Drumming: the closest the hand came to the cymbal point during the last period (m).
+    closest: f64,
+    limit_events: Vec<v1::LimitEvent>,
+    regeneralizations: u32,
+    regeneralize_us: f64,
+    /// Servo ticks executed.
+    ticks: u64,
+}
+
+impl Servo {
+    /// Runs until [`Command::Shutdown`] or until the command channel closes.
+    pub fn run(mut self) {
+        let period = self.backend.servo_period();
+        let dt = period.as_secs_f64();
+        let dof = self.backend.dof();
+        let mut state = JointState::at_rest(vec![0.0; dof]);
+        self.backend.read(&mut state);
+        let mut command = state.position.clone();
+        let mut velocity = vec![0.0; dof];
+        let feedback_every = ((1.0 / self.feedback_hz.max(1e-3)) / dt).round().max(1.0) as u64;
+        let mut active: Option<Execution> = None;
+        let mut deadline = Instant::now();
+        loop {
+            loop {
+                match self.commands.try_recv() {
+                    Ok(Command::Shutdown) | Err(TryRecvError::Disconnected) => {
+                        if let Some(e) = active.take() {
+                            self.finish(e, &state, ExecutionStatus::Aborted, "agent stopped");
+                        }
+                        return;
+                    }
+                    Err(TryRecvError::Empty) => break,
+                    Ok(Command::Execute(plan)) => {
+                        if let Some(e) = active.take() {
+                            let by = format!("preempted by request {}", plan.request_id);
+                            self.finish(e, &state, ExecutionStatus::Preempted, &by);
+                        }
+                        match Execution::start(plan, &state, dt) {
+                            Ok(e) => active = Some(e),
+                            Err((plan, message)) => self.reject(&plan, &state, &message),
+                        }
+                    }
+                    Ok(Command::Target { query, truth }) => {
+                        if let Some(e) = active.as_mut() {
+                            e.set_query(&query);
+                            if truth.is_some() {
+                                e.truth = truth;
+                            }
+                        }
+                    }
+                    Ok(Command::Weights {
+                        request_id,
+                        query,
+                        weights,
+                        compute_us,
+                    }) => {
+                        if let Some(e) = active.as_mut()
+                            && e.plan.request_id == request_id
+                            && let Stage::Moving(m) = &mut e.stage
+                            && m.set_weights(weights).is_ok()
+                        {
+                            e.weights_query = query;
+                            e.regeneralizations += 1;
+                            e.regeneralize_us += compute_us;
+                        }
+                    }
+                }
+            }
+
+            self.backend.read(&mut state);
+            if let Some(e) = active.as_mut() {
+                let done = e.advance(dt, &state, &mut command, &mut velocity);
+                if let Err(v) = self.backend.command(&command, &velocity) {
+                    let e = active.take().expect("active execution");
+                    self.abort_on_limit(e, &state, v);
+                } else {
+                    if e.plan.outcome != Outcome::None {
+                        e.observe(&*self.kinematics, &command, &velocity);
+                    }
+                    // Every execution's first tick is in the stream, so a subscriber sees
+                    // where a preempting movement started.
+                    if e.ticks == 1 || e.ticks.is_multiple_of(feedback_every) || done {
+                        self.send_feedback(e, &command);
+                    }
+                    if done {
+                        let e = active.take().expect("active execution");
+                        self.backend.read(&mut state);
+                        self.finish(e, &state, ExecutionStatus::Completed, "");
+                    }
+                }
+            }
+            if let Ok(mut s) = self.snapshot.try_lock() {
+                s.state.position.copy_from_slice(&state.position);
+                s.state.velocity.copy_from_slice(&state.velocity);
+                s.busy = active.is_some();
+                match &active {
+                    Some(e) => {
+                        if s.weights_query.as_ref().is_none_or(|(id, q)| {
+                            id != &e.plan.request_id || q != &e.weights_query
+                        }) {
+                            s.weights_query =
+                                Some((e.plan.request_id.clone(), e.weights_query.clone()));
+                        }
+                    }
+                    None => s.weights_query = None,
+                }
+            }
+            deadline += period;
+            let now = Instant::now();
+            if deadline > now {
+                std::thread::sleep(deadline - now);
+            } else if now - deadline > 10 * period {
+                // Far behind (the host was suspended or overloaded): resynchronise instead of
+                // running a burst of ticks.
+                deadline = now;
+            }
+        }
+    }
+
+    fn send_feedback(&self, e: &Execution, command: &[f64]) {
+        let ee = self.kinematics.forward(command);
+        let phase = match &e.stage {
+            Stage::Approach { .. } => 1.0,
+            Stage::Moving(m) => m.phase(),
+        };
+        let message = v1::ExecutionFeedback {
+            robot: self.robot.clone(),
+            request_id: e.plan.request_id.clone(),
+            time: e.elapsed,
+            phase,
+            joint_positions: command.to_vec(),
+            end_effector: ee.iter().copied().collect(),
+        };
+        // A full feedback queue drops this sample: the stream is best effort, reports are not.
+        let _ = self
+            .feedback
+            .try_send(Event::Feedback(message, e.plan.format));
+    }
+
+    fn report(&self, plan: &Plan, state: &JointState) -> v1::ExecutionReport {
+        v1::ExecutionReport {
+            robot: self.robot.clone(),
+            request_id: plan.request_id.clone(),
+            task: plan.task.clone(),
+            final_joints: state.position.clone(),
+            final_end_effector: self
+                .kinematics
+                .forward(&state.position)
+                .iter()
+                .copied()
+                .collect(),
+            ..Default::default()
+        }
+    }
+
+    fn send_report(&self, report: v1::ExecutionReport, format: Format) {
+        let _ = self.reports.send(Event::Report(Box::new(report), format));
+    }
+
+    fn reject(&self, plan: &Plan, state: &JointState, message: &str) {
+        let mut r = self.report(plan, state);
+        r.status = ExecutionStatus::Rejected as i32;
+        r.message = message.to_string();
+        r.error = Some(dmplab_service::wire::error(
+            v1::ErrorCode::InvalidArgument,
+            message,
+            "policy",
+        ));
+        self.send_report(r, plan.format);
+    }
+
+    fn abort_on_limit(&self, e: Execution, state: &JointState, v: LimitViolation) {
+        let joint = self.kinematics.joint_names()[v.joint];
+        let mut e = e;
+        e.limit_events.push(v1::LimitEvent {
+            joint: joint.to_string(),
+            limit: v.kind.name().to_string(),
+            value: v.value,
+            bound: v.bound,
+            time: e.elapsed,
+        });
+        let message = format!(
+            "aborted: joint {joint} {} {:.4} beyond {:.4} at t = {:.3} s",
+            v.kind.name(),
+            v.value,
+            v.bound,
+            e.elapsed
+        );
+        self.finish(e, state, ExecutionStatus::Aborted, &message);
+    }
+
+    fn finish(&self, e: Execution, state: &JointState, status: ExecutionStatus, message: &str) {
+        let mut r = self.report(&e.plan, state);
+        r.status = status as i32;
+        r.message = message.to_string();
+        r.duration = e.started.elapsed().as_secs_f64();
+        r.start_latency = e.start_latency;
+        r.limit_events = e.limit_events.clone();
+        r.regeneralizations = e.regeneralizations;
+        if e.regeneralizations > 0 {
+            r.regeneralize_time_us = e.regeneralize_us / f64::from(e.regeneralizations);
+        }
+        if matches!(e.stage, Stage::Moving(_)) && matches!(e.plan.policy, dmp::Policy::Discrete(_)) {
+            r.joint_error = e
+                .plan
+                .joints
+                .iter()
+                .zip(&e.goal)
+                .map(|(&j, g)| (state.position[j] - g).abs())
+                .fold(0.0, f64::max);
+        }
+        let hand = self.kinematics.forward(&state.position);
+        match &e.plan.outcome {
+            Outcome::None => {}
+            Outcome::Reach { target } => {
+                let target = e.truth.unwrap_or(*target);
+                r.cartesian_error = (hand - target).norm();
+                r.target = target.iter().copied().collect();
+            }
+            Outcome::Throw { target } => {
+                r.target = target.iter().copied().collect();
+                match e
+                    .released
+                    .and_then(|(p, v)| landing(p, v, target.z))
+                {
+                    Some(p) => {
+                        r.landing = p.iter().copied().collect();
+                        r.miss = (p - target).norm();
+                        r.cartesian_error = r.miss;
+                    }
+                    None if status == ExecutionStatus::Completed => {
+                        r.message = "the ball never reached the target's height".into();
+                        r.miss = f64::INFINITY;
+                    }
+                    None => {}
+                }
+            }
+            Outcome::Drum { cymbal, .. } => {
+                r.target = cymbal.iter().copied().collect();
+                if e.closest.is_finite() {
+                    r.cartesian_error = e.closest;
+                }
+            }
+        }
+        if !r.miss.is_finite() {
+            r.miss = 0.0;
+        }
+        self.send_report(r, e.plan.format);
+    }
+}
+
+impl Execution {
+    /// Starts `plan` from `state`; the plan back with the reason when its stepper cannot be
+    /// built.
+    pub fn start(
+        plan: Box<Plan>,
+        state: &JointState,
+        dt: f64,
+    ) -> Result<Self, (Box<Plan>, String)> {
+        let goal = match &plan.policy {
+            dmp::Policy::Discrete(d) => dmp::Primitive::goal(d).to_vec(),
+            dmp::Policy::Periodic(p) => dmp::Primitive::goal(p).to_vec(),
+        };
+        let stage = match plan.approach {
+            Some(_) => Stage::Approach { t: 0.0 },
+            None => {
+                let start = StartState {
+                    position: plan.joints.iter().map(|&j| state.position[j]).collect(),
+                    velocity: plan.joints.iter().map(|&j| state.velocity[j]).collect(),
+                };
+                match Motion::new(&plan.policy, dt, &start) {
+                    Ok(m) => Stage::Moving(m),
+                    Err(e) => return Err((plan, e.to_string())),
+                }
+            }
+        };
+        Ok(Self {
+            start_latency: plan.received.elapsed().as_secs_f64(),
+            query: plan.query.clone(),
+            weights_query: plan.query.clone(),
+            query_changed: false,
+            truth: None,
+            goal,
+            stage,
+            elapsed: 0.0,
+            started: Instant::now(),
+            released: None,
+            previous_hand: None,
+            closest: f64::INFINITY,
+            limit_events: Vec::new(),
+            regeneralizations: 0,
+            regeneralize_us: 0.0,
+            ticks: 0,
+            plan,
+        })
+    }
+
+    /// A new query from the target stream: the goal follows at the next tick.
+    pub fn set_query(&mut self, query: &[f64]) {
+        if query.len() == self.query.len() {
+            self.query.copy_from_slice(query);
+            self.query_changed = true;
+        }
+    }
+
+    /// One servo tick: writes the joint command; true when the execution is complete.
+    pub fn advance(
+        &mut self,
+        dt: f64,
+        state: &JointState,
+        command: &mut [f64],
+        velocity: &mut [f64],
+    ) -> bool {
+        command.copy_from_slice(&state.position);
+        velocity.iter_mut().for_each(|v| *v = 0.0);
+        self.elapsed += dt;
+        self.ticks += 1;
+        if let (Stage::Approach { t }, Some(approach)) = (&mut self.stage, &self.plan.approach) {
+            *t = (*t + dt).min(approach.duration);
+            for (segment, &j) in approach.segments.iter().zip(&self.plan.joints) {
+                let b = segment.at(*t);
+                command[j] = b.p;
+                velocity[j] = b.v;
+            }
+            if *t >= approach.duration {
+                // The plan was validated from this very start, so the stepper builds.
+                match Motion::new(&self.plan.policy, dt, &approach.start) {
+                    Ok(m) => self.stage = Stage::Moving(m),
+                    Err(_) => return true,
+                }
+            }
+            return false;
+        }
+        let Stage::Moving(motion) = &mut self.stage else {
+            return true;
+        };
+        if self.query_changed {
+            self.query_changed = false;
+            if let Some(model) = &self.plan.goal_model
+                && model.eval_into(&self.query, &mut self.goal)
+            {
+                let _ = motion.set_goal(&self.goal);
+            }
+        }
+        motion.step();
+        for (d, &j) in self.plan.joints.iter().enumerate() {
+            command[j] = motion.position()[d];
+            velocity[j] = motion.velocity()[d];
+        }
+        motion.time() >= self.plan.duration - 0.5 * dt
+    }
+
+    /// Task measurements that need the state of every tick: the release of a throw, the lowest
+    /// point of the last drum stroke.
+    fn observe(&mut self, kin: &dyn Kinematics, command: &[f64], velocity: &[f64]) {
+        let Stage::Moving(motion) = &self.stage else {
+            return;
+        };
+        let t = motion.time();
+        match &self.plan.outcome {
+            Outcome::Throw { .. } => {
+                let Some(release) = self.plan.release_time else {
+                    return;
+                };
+                if self.released.is_some() {
+                    return;
+                }
+                let p = kin.forward(command);
+                let v = kin.jacobian(command) * DVector::from_column_slice(velocity);
+                let v = Vector3::new(v[0], v[1], v[2]);
+                if t >= release - 1e-12 {
+                    self.released = Some(match self.previous_hand {
+                        Some((t0, p0, v0)) if t > t0 => {
+                            let a = ((release - t0) / (t - t0)).clamp(0.0, 1.0);
+                            (p0 + (p - p0) * a, v0 + (v - v0) * a)
+                        }
+                        _ => (p, v),
+                    });
+                } else {
+                    self.previous_hand = Some((t, p, v));
+                }
+            }
+            Outcome::Drum { cymbal, .. } => {
+                if let dmp::Policy::Periodic(p) = &self.plan.policy {
+                    let period = std::f64::consts::TAU / p.omega();
+                    if t >= self.plan.duration - period {
+                        self.closest = self.closest.min((kin.forward(command) - cymbal).norm());
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+}

@@ -1,0 +1,476 @@
+//! Cross-service tests of the robot agents: library, generalizer, agents and a client on
+//! separate Zenoh sessions in one process (loopback endpoints, no multicast scouting), seeded
+//! from the simulated kinesthetic teaching of `dmplab-robots`.
+
+use dmp::{Example, Integrator, Policy, StartState};
+use dmplab_agents::reports::ReportCollector;
+use dmplab_agents::vision::{self, VisionStream};
+use dmplab_agents::{AgentConfig, RobotKind};
+use dmplab_proto::codec::{Format, decode, encode};
+use dmplab_proto::keys;
+use dmplab_proto::v1::{self, ErrorCode, ExecutionStatus, MovementKind};
+use dmplab_robots::nalgebra::Vector3;
+use dmplab_robots::vision::StereoVision;
+use dmplab_robots::{Kinematics, models, teach};
+use dmplab_service::client::Client;
+use dmplab_service::convert::{self, example_to_wire};
+use dmplab_service::session::loopback_peer;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU16, Ordering};
+use std::time::Duration;
+use zenoh::Session;
+
+static NEXT_PORT: AtomicU16 = AtomicU16::new(0);
+
+/// A loopback port unique to this test process, below the ephemeral range.
+fn port() -> u16 {
+    let base = 10000 + (std::process::id() % 300) as u16 * 64;
+    let n = NEXT_PORT.fetch_add(1, Ordering::SeqCst);
+    assert!(n < 64, "tests/agents.rs uses at most 64 ports");
+    base + n
+}
+
+fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+async fn open(listen: &[String], connect: &[String]) -> Session {
+    let listen = if listen.is_empty() {
+        vec![endpoint(port())]
+    } else {
+        listen.to_vec()
+    };
+    zenoh::open(loopback_peer(&listen, connect).unwrap())
+        .await
+        .unwrap()
+}
+
+async fn wait_alive(session: &Session, service: &str, instance: &str) {
+    for _ in 0..400 {
+        let replies = session
+            .liveliness()
+            .get(keys::alive(service, instance))
+            .await
+            .unwrap();
+        if replies.recv_async().await.is_ok() {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("{service}/{instance} never became visible");
+}
+
+/// Library + generalizer + all three agents + a client, each service on its own session.
+struct Lab {
+    client: Session,
+    reports: ReportCollector,
+    _library: dmplab_library::LibraryService,
+    _generalizer: dmplab_generalizer::GeneralizerService,
+    _agents: Vec<dmplab_agents::AgentService>,
+    _sessions: Vec<Session>,
+}
+
+impl Lab {
+    fn api(&self) -> Client {
+        Client::new(self.client.clone())
+    }
+}
+
+async fn lab(name: &str) -> Lab {
+    let dir = std::env::temp_dir().join(format!("dmplab-agents-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let lib_ep = endpoint(port());
+    let lib_session = open(std::slice::from_ref(&lib_ep), &[]).await;
+    let store = Arc::new(dmplab_library::Store::open(&dir).unwrap());
+    let library = dmplab_library::serve(lib_session.clone(), store, "lib")
+        .await
+        .unwrap();
+    let gen_session = open(&[], std::slice::from_ref(&lib_ep)).await;
+    let generalizer = dmplab_generalizer::serve(gen_session.clone(), "gen")
+        .await
+        .unwrap();
+    let agent_session = open(&[], std::slice::from_ref(&lib_ep)).await;
+    let mut agents = Vec::new();
+    for kind in RobotKind::ALL {
+        agents.push(
+            dmplab_agents::serve(agent_session.clone(), AgentConfig::new(kind, kind.name()))
+                .await
+                .unwrap(),
+        );
+    }
+    let client = open(&[], std::slice::from_ref(&lib_ep)).await;
+    wait_alive(&client, "generalizer", "gen").await;
+    for kind in RobotKind::ALL {
+        wait_alive(&client, "agent", kind.name()).await;
+    }
+    let reports = ReportCollector::start(&client).await.unwrap();
+    Lab {
+        client,
+        reports,
+        _library: library,
+        _generalizer: generalizer,
+        _agents: agents,
+        _sessions: vec![lib_session, gen_session, agent_session],
+    }
+}
+
+fn joint_names(kin: &dyn Kinematics) -> Vec<String> {
+    kin.joint_names().iter().map(|n| n.to_string()).collect()
+}
+
+async fn seed(
+    lab: &Lab,
+    task: &str,
+    kind: MovementKind,
+    dofs: Vec<String>,
+    extras: Vec<String>,
+    examples: &[Example],
+) {
+    let batch = v1::DemonstrationBatch {
+        task: task.into(),
+        demonstrations: examples
+            .iter()
+            .enumerate()
+            .map(|(k, e)| example_to_wire(task, &format!("{task}-{k:03}"), e, &dofs))
+            .collect(),
+        config: Some(v1::TaskConfig {
+            kind: kind as i32,
+            n_basis: if kind == MovementKind::Periodic { 25 } else { 30 },
+            bandwidth: 1.2,
+            dof_names: dofs.clone(),
+            extra_names: extras,
+            ..Default::default()
+        }),
+        replace_config: false,
+    };
+    lab.api().store(&batch).await.unwrap();
+}
+
+/// Midpoints between each of the first `count` example queries and its nearest neighbour.
+fn in_between(examples: &[Example], count: usize) -> Vec<Vec<f64>> {
+    let d2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>();
+    let step = (examples.len() / count).max(1);
+    (0..count)
+        .map(|k| {
+            let a = &examples[(k * step + step / 2) % examples.len()].query;
+            let b = examples
+                .iter()
+                .map(|e| &e.query)
+                .filter(|q| *q != a)
+                .min_by(|p, q| d2(a, p).total_cmp(&d2(a, q)))
+                .unwrap();
+            a.iter().zip(b).map(|(x, y)| 0.5 * (x + y)).collect()
+        })
+        .collect()
+}
+
+async fn request(lab: &Lab, task: &str, query: &[f64], id: &str, robot: &str) -> v1::Policy {
+    lab.api()
+        .generalize(&v1::GeneralizeRequest {
+            task: task.into(),
+            query: query.to_vec(),
+            request_id: id.into(),
+            robot: robot.into(),
+            ..Default::default()
+        })
+        .await
+        .unwrap_or_else(|e| panic!("{task} {query:?}: {}", e.message))
+}
+
+async fn report(lab: &Lab, id: &str) -> v1::ExecutionReport {
+    lab.reports
+        .wait(id, Duration::from_secs(30))
+        .await
+        .unwrap_or_else(|| panic!("no report for {id}"))
+}
+
+async fn publish_policy(lab: &Lab, robot: &str, policy: &v1::Policy) {
+    lab.client
+        .put(keys::robot_trajectory(robot), encode(Format::Protobuf, policy))
+        .encoding(zenoh::bytes::Encoding::APPLICATION_PROTOBUF)
+        .await
+        .unwrap();
+}
+
+fn status(r: &v1::ExecutionReport) -> ExecutionStatus {
+    ExecutionStatus::try_from(r.status).unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn executed_policy_ends_where_its_rollout_ends_and_reaches_the_target() {
+    let lab = lab("rollout").await;
+    let examples = teach::hoap_reaching().unwrap();
+    let kin = models::Hoap3Reach::new();
+    seed(
+        &lab,
+        "hoap-reach",
+        MovementKind::Discrete,
+        joint_names(&kin),
+        vec![],
+        &examples,
+    )
+    .await;
+    for (k, q) in in_between(&examples, 2).iter().enumerate() {
+        let id = format!("rollout-{k}");
+        let policy = request(&lab, "hoap-reach", q, &id, "hoap").await;
+        let r = report(&lab, &id).await;
+        assert_eq!(status(&r), ExecutionStatus::Completed, "{}", r.message);
+
+        // The same DMP integrated offline from the same start (the approach ends at rest at
+        // y0) with the same integrator, step and number of steps.
+        let Policy::Discrete(dmp) = convert::policy_from_wire(&policy).unwrap() else {
+            panic!("discrete policy expected")
+        };
+        let dt = RobotKind::Hoap.servo_period().as_secs_f64();
+        let steps = (policy.tau / dt - 0.5).ceil() as usize;
+        let start = StartState::at_rest(dmp.y0());
+        let rollout = dmp::rollout(dmp.clone(), Integrator::Abm4, dt, steps, &start).unwrap();
+        for (d, final_joint) in r.final_joints.iter().enumerate() {
+            let expected = rollout.position(steps)[d];
+            assert!(
+                (final_joint - expected).abs() < 1e-12,
+                "joint {d}: executed {final_joint}, rollout {expected}"
+            );
+        }
+        // ...and the hand is at the queried target.
+        assert_eq!(r.target, q.clone());
+        assert!(
+            r.cartesian_error < 0.01,
+            "final Cartesian error {} m",
+            r.cartesian_error
+        );
+        assert!(r.joint_error < 0.05, "joint error {}", r.joint_error);
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn bad_policies_are_rejected_with_their_reason() {
+    let lab = lab("reject").await;
+    let examples = teach::hoap_reaching().unwrap();
+    seed(
+        &lab,
+        "hoap-reach",
+        MovementKind::Discrete,
+        joint_names(&models::Hoap3Reach::new()),
+        vec![],
+        &examples,
+    )
+    .await;
+    let q = &in_between(&examples, 1)[0];
+    let good = request(&lab, "hoap-reach", q, "probe", "").await;
+
+    // A goal far beyond the elbow's range: rejected before moving, naming joint, limit, time.
+    let mut beyond = good.clone();
+    beyond.request_id = "beyond".into();
+    beyond.goal[3] = 3.0;
+    publish_policy(&lab, "hoap", &beyond).await;
+    let r = report(&lab, "beyond").await;
+    assert_eq!(status(&r), ExecutionStatus::Rejected);
+    let event = r.limit_events.first().expect("a limit event");
+    assert_eq!(event.joint, models::Hoap3Reach::new().joint_names()[3]);
+    assert!(event.time > 0.0 && event.time <= beyond.tau + 1e-9);
+    assert_eq!(r.error.unwrap().code, ErrorCode::InvalidArgument as i32);
+
+    // Too fast: the same movement in a tenth of the time breaks a velocity limit.
+    let mut fast = good.clone();
+    fast.request_id = "fast".into();
+    fast.tau /= 10.0;
+    publish_policy(&lab, "hoap", &fast).await;
+    let r = report(&lab, "fast").await;
+    assert_eq!(status(&r), ExecutionStatus::Rejected);
+    assert_eq!(r.limit_events[0].limit, "velocity");
+
+    // A joint the robot does not have.
+    let mut renamed = good.clone();
+    renamed.request_id = "renamed".into();
+    renamed.dof_names[0] = "tail".into();
+    publish_policy(&lab, "hoap", &renamed).await;
+    let r = report(&lab, "renamed").await;
+    assert_eq!(status(&r), ExecutionStatus::Rejected);
+    assert_eq!(r.error.unwrap().field, "dof_names");
+
+    // Periodic policies on a robot that only reaches; bytes that are no policy.
+    let mut periodic = good.clone();
+    periodic.request_id = "periodic".into();
+    periodic.kind = MovementKind::Periodic as i32;
+    periodic.omega = 6.0;
+    publish_policy(&lab, "hoap", &periodic).await;
+    let r = report(&lab, "periodic").await;
+    assert_eq!(status(&r), ExecutionStatus::Rejected);
+    lab.client
+        .put(keys::robot_trajectory("hoap"), vec![0xff, 0x01, 0x02])
+        .encoding(zenoh::bytes::Encoding::APPLICATION_PROTOBUF)
+        .await
+        .unwrap();
+    let r = report(&lab, "").await;
+    assert_eq!(r.error.unwrap().code, ErrorCode::Malformed as i32);
+
+    // The agent still executes a good policy afterwards.
+    let mut again = good;
+    again.request_id = "after".into();
+    publish_policy(&lab, "hoap", &again).await;
+    assert_eq!(
+        status(&report(&lab, "after").await),
+        ExecutionStatus::Completed
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_new_trajectory_preempts_and_starts_from_the_current_state() {
+    let lab = lab("preempt").await;
+    let examples = teach::hoap_reaching().unwrap();
+    seed(
+        &lab,
+        "hoap-reach",
+        MovementKind::Discrete,
+        joint_names(&models::Hoap3Reach::new()),
+        vec![],
+        &examples,
+    )
+    .await;
+    let targets = in_between(&examples, 2);
+    let feedback = lab
+        .client
+        .declare_subscriber(keys::robot_feedback("hoap"))
+        .await
+        .unwrap();
+    let first = request(&lab, "hoap-reach", &targets[0], "first", "").await;
+    publish_policy(&lab, "hoap", &first).await;
+    // Let it move (the approach takes at least 0.5 s), then send another.
+    tokio::time::sleep(Duration::from_millis(900)).await;
+    request(&lab, "hoap-reach", &targets[1], "second", "hoap").await;
+    let preempted = report(&lab, "first").await;
+    assert_eq!(status(&preempted), ExecutionStatus::Preempted);
+    let done = report(&lab, "second").await;
+    assert_eq!(status(&done), ExecutionStatus::Completed, "{}", done.message);
+    assert!(done.cartesian_error < 0.01);
+
+    // The first feedback sample of the second execution is one servo tick after the state the
+    // first one was preempted in: no jump.
+    let mut start = None;
+    while let Ok(Some(sample)) = feedback.try_recv() {
+        let f: v1::ExecutionFeedback = decode(Format::Protobuf, &sample.payload().to_bytes()).unwrap();
+        if f.request_id == "second" {
+            start = Some(f);
+            break;
+        }
+    }
+    let start = start.expect("feedback of the second execution");
+    let dt = RobotKind::Hoap.servo_period().as_secs_f64();
+    assert!((start.time - dt).abs() < 1e-12, "first tick at {}", start.time);
+    let limits = models::Hoap3Reach::new().limits().to_vec();
+    for (j, (a, b)) in preempted
+        .final_joints
+        .iter()
+        .zip(&start.joint_positions)
+        .enumerate()
+    {
+        assert!(
+            (a - b).abs() <= limits[j].max_velocity * dt * 1.0001,
+            "joint {j} jumps from {a} to {b}"
+        );
+    }
+    // And the robot was moving when preempted (otherwise the check above proves little).
+    let moving = preempted
+        .final_joints
+        .iter()
+        .zip(&start.joint_positions)
+        .any(|(a, b)| (a - b).abs() > 1e-6);
+    assert!(moving, "the robot was at rest when preempted");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_humanoid_follows_a_moving_object_and_corrects_the_vision_offset() {
+    let lab = lab("follow").await;
+    let vision_model = StereoVision::cbi();
+    let examples = teach::humanoid_reaching(&vision_model).unwrap();
+    seed(
+        &lab,
+        "humanoid-reach",
+        MovementKind::Discrete,
+        joint_names(&models::CbiArm::new()),
+        vec![],
+        &examples,
+    )
+    .await;
+    let estimates = in_between(&examples, 2);
+    let truth = |q: &[f64]| {
+        let q = Vector3::new(q[0], q[1], q[2]);
+        let mut p = q;
+        for _ in 0..50 {
+            p += q - vision::estimate(&vision_model, &p);
+        }
+        p
+    };
+    let (a, b) = (truth(&estimates[0]), truth(&estimates[1]));
+    let offset = (vision::estimate(&vision_model, &a) - a).norm();
+    assert!(offset > 0.02, "the vision error should be visible ({offset} m)");
+    let path: vision::Path = Box::new(move |t: f64| {
+        let s = ((t - 0.6) / 1.2).clamp(0.0, 1.0);
+        a + (b - a) * (s * s * (3.0 - 2.0 * s))
+    });
+    let _stream = VisionStream::start(
+        lab.client.clone(),
+        "humanoid",
+        path,
+        30.0,
+        Duration::from_secs(10),
+    );
+    let q: Vec<f64> = vision::estimate(&vision_model, &a).iter().copied().collect();
+    request(&lab, "humanoid-reach", &q, "follow", "humanoid").await;
+    let r = report(&lab, "follow").await;
+    assert_eq!(status(&r), ExecutionStatus::Completed, "{}", r.message);
+    // Measured against the true object, where it stopped: the GPR absorbed the vision's
+    // systematic error (the query is the estimate) and the goal followed the object.
+    assert_eq!(r.target.len(), 3);
+    assert!(((Vector3::from_column_slice(&r.target)) - b).norm() < 1e-9);
+    assert!(
+        r.cartesian_error < 0.25 * offset && r.cartesian_error < 0.015,
+        "final error {} m with a vision error of {offset} m",
+        r.cartesian_error
+    );
+    assert!(r.regeneralizations >= 1, "w was never re-generalized");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_arm_throws_onto_in_between_targets_and_the_humanoid_drums() {
+    let lab = lab("throw").await;
+    let throws = teach::arm_throwing().unwrap();
+    seed(
+        &lab,
+        "arm-throw",
+        MovementKind::Discrete,
+        joint_names(&models::ThrowingChain::new()),
+        vec!["release_time".into()],
+        &throws,
+    )
+    .await;
+    for (k, q) in in_between(&throws, 3).iter().enumerate() {
+        let id = format!("throw-{k}");
+        request(&lab, "arm-throw", q, &id, "arm").await;
+        let r = report(&lab, &id).await;
+        assert_eq!(status(&r), ExecutionStatus::Completed, "{}", r.message);
+        assert_eq!(r.landing.len(), 3);
+        assert!(r.miss < 0.05, "throw {k} to {q:?} misses by {} m", r.miss);
+    }
+
+    let drums = teach::humanoid_drumming().unwrap();
+    seed(
+        &lab,
+        "humanoid-drum",
+        MovementKind::Periodic,
+        joint_names(&models::CbiArm::new()),
+        vec![],
+        &drums,
+    )
+    .await;
+    let q = &in_between(&drums, 1)[0];
+    request(&lab, "humanoid-drum", q, "drum", "humanoid").await;
+    let r = report(&lab, "drum").await;
+    assert_eq!(status(&r), ExecutionStatus::Completed, "{}", r.message);
+    assert!(
+        r.cartesian_error < 0.01,
+        "strokes end {} m from the cymbal",
+        r.cartesian_error
+    );
+}

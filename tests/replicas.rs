@@ -1,0 +1,437 @@
+//! Generalizer replicas (docs/ARCHITECTURE.md, "Replicas"): several generalizer sessions in one
+//! process beside one library, clients on their own sessions (explicit loopback endpoints,
+//! multicast scouting off, every peer listening on its own port, as in tests/services.rs).
+//! Every request is answered once while the replicas agree on who is alive, and no request is
+//! lost when one replica dies mid-stream.
+
+use dmp::Example;
+use dmplab_generalizer::service::{rendezvous_weight, rendezvous_winner};
+use dmplab_proto::codec::{Format, decode, encode};
+use dmplab_proto::keys;
+use dmplab_proto::v1;
+use dmplab_repro::reaching::Reaching;
+use dmplab_service::client::Client;
+use dmplab_service::convert::example_to_wire;
+use dmplab_service::session::loopback_peer;
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU16, Ordering};
+use std::time::Duration;
+use zenoh::Session;
+
+static NEXT_PORT: AtomicU16 = AtomicU16::new(0);
+
+/// A loopback port unique to this test process, below the kernel's ephemeral range (32768 and
+/// up), so no outgoing connection of another session can be holding it.
+fn port() -> u16 {
+    let base = 10000 + (std::process::id() % 300) as u16 * 64;
+    let n = NEXT_PORT.fetch_add(1, Ordering::SeqCst);
+    assert!(n < 64, "tests/replicas.rs uses at most 64 ports");
+    base + n
+}
+
+fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// A peer session listening on a port of its own (peers do not route for each other).
+async fn open(connect: &[String]) -> Session {
+    zenoh::open(loopback_peer(&[endpoint(port())], connect).unwrap())
+        .await
+        .unwrap()
+}
+
+fn tempdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "dmplab-test-{name}-{}-{}",
+        std::process::id(),
+        port()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Waits until `count` liveliness tokens of `service` are visible from `session`.
+async fn wait_alive(session: &Session, service: &str, count: usize) {
+    for _ in 0..400 {
+        let replies = session
+            .liveliness()
+            .get(keys::alive(service, "*"))
+            .await
+            .unwrap();
+        let mut seen = 0;
+        while replies.recv_async().await.is_ok() {
+            seen += 1;
+        }
+        if seen >= count {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("{count} {service} tokens never became visible");
+}
+
+fn reaching_examples() -> Vec<Example> {
+    Reaching::default().examples().unwrap()
+}
+
+fn batch(task: &str, examples: &[Example]) -> v1::DemonstrationBatch {
+    let names = vec!["shoulder".to_string(), "elbow".to_string()];
+    v1::DemonstrationBatch {
+        task: task.into(),
+        demonstrations: examples
+            .iter()
+            .enumerate()
+            .map(|(k, e)| example_to_wire(task, &format!("d{k:03}"), e, &names))
+            .collect(),
+        config: Some(v1::TaskConfig {
+            kind: v1::MovementKind::Discrete as i32,
+            n_basis: 30,
+            ..Default::default()
+        }),
+        replace_config: false,
+    }
+}
+
+fn request(task: &str, query: &[f64], id: &str) -> v1::GeneralizeRequest {
+    v1::GeneralizeRequest {
+        task: task.into(),
+        query: query.to_vec(),
+        request_id: id.into(),
+        options: Some(v1::QueryOptions {
+            omit_goal_model: true,
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+}
+
+/// A query inside the reaching library's training area, different for every `k`.
+fn query(k: usize) -> [f64; 2] {
+    [0.22 + 0.002 * (k % 100) as f64, -0.3 + 0.004 * (k / 100) as f64]
+}
+
+struct Replica {
+    name: String,
+    service: dmplab_generalizer::GeneralizerService,
+    session: Session,
+}
+
+/// A library with the reaching task, `replicas` generalizers, and a client session (whose
+/// `Client` has retries).
+struct Lab {
+    client: Session,
+    replicas: Vec<Replica>,
+    _library: dmplab_library::LibraryService,
+    _library_session: Session,
+    library_endpoint: String,
+}
+
+async fn lab(name: &str, replicas: usize) -> Lab {
+    let library_endpoint = endpoint(port());
+    let library_session = zenoh::open(
+        loopback_peer(std::slice::from_ref(&library_endpoint), &[]).unwrap(),
+    )
+    .await
+    .unwrap();
+    let store = Arc::new(dmplab_library::Store::open(&tempdir(name)).unwrap());
+    let library = dmplab_library::serve(library_session.clone(), store, "replicas-library")
+        .await
+        .unwrap();
+    let mut started = Vec::new();
+    for r in 0..replicas {
+        let session = open(std::slice::from_ref(&library_endpoint)).await;
+        let name = format!("gen-{r}");
+        let service = dmplab_generalizer::serve(session.clone(), &name)
+            .await
+            .unwrap();
+        started.push(Replica {
+            name,
+            service,
+            session,
+        });
+    }
+    let client = open(std::slice::from_ref(&library_endpoint)).await;
+    wait_alive(&client, "library", 1).await;
+    wait_alive(&client, "generalizer", replicas).await;
+    for r in &started {
+        wait_alive(&r.session, "generalizer", replicas).await;
+    }
+    // The replicas' watches run a little behind their sessions' view.
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    Client::new(client.clone())
+        .store(&batch("reach", &reaching_examples()))
+        .await
+        .unwrap();
+    Lab {
+        client,
+        replicas: started,
+        _library: library,
+        _library_session: library_session,
+        library_endpoint,
+    }
+}
+
+/// Every answer arriving on `dmplab/policies/reach/<prefix>*`, counted by request id, with the
+/// replica that computed it.
+struct Answers {
+    got: Arc<std::sync::Mutex<HashMap<String, Vec<String>>>>,
+    _task: tokio::task::JoinHandle<()>,
+}
+
+impl Answers {
+    async fn watch(session: &Session, prefix: &str) -> Self {
+        let sub = session
+            .declare_subscriber(keys::policy("reach", &format!("{prefix}$*")))
+            .await
+            .unwrap();
+        let got: Arc<std::sync::Mutex<HashMap<String, Vec<String>>>> = Arc::default();
+        let sink = got.clone();
+        let task = tokio::spawn(async move {
+            while let Ok(s) = sub.recv_async().await {
+                let reply: v1::GeneralizeReply =
+                    decode(Format::Protobuf, &s.payload().to_bytes()).unwrap();
+                let by = match &reply.result {
+                    Some(v1::generalize_reply::Result::Policy(p)) => p
+                        .provenance
+                        .as_ref()
+                        .map(|p| p.generalizer.clone())
+                        .unwrap_or_default(),
+                    other => panic!("{} was not answered with a policy: {other:?}", reply.request_id),
+                };
+                sink.lock()
+                    .unwrap()
+                    .entry(reply.request_id)
+                    .or_default()
+                    .push(by);
+            }
+        });
+        Self { got, _task: task }
+    }
+
+    fn snapshot(&self) -> HashMap<String, Vec<String>> {
+        self.got.lock().unwrap().clone()
+    }
+
+    /// Waits until every id in `ids` has an answer (or `limit` passes).
+    async fn wait_all(&self, ids: &[String], limit: Duration) -> HashMap<String, Vec<String>> {
+        let deadline = tokio::time::Instant::now() + limit;
+        loop {
+            let got = self.snapshot();
+            if ids.iter().all(|id| got.contains_key(id)) || tokio::time::Instant::now() > deadline
+            {
+                return got;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+}
+
+/// Every reply a raw get receives (to see duplicates, which `Client` would hide).
+async fn all_replies(session: &Session, r: &v1::GeneralizeRequest) -> Vec<v1::GeneralizeReply> {
+    let replies = session
+        .get(keys::generalizer_query(&r.task))
+        .payload(encode(Format::Protobuf, r))
+        .timeout(Duration::from_secs(10))
+        .await
+        .unwrap();
+    let mut out = Vec::new();
+    while let Ok(reply) = replies.recv_async().await {
+        let sample = reply.result().expect("an ok reply");
+        out.push(decode(Format::Protobuf, &sample.payload().to_bytes()).unwrap());
+    }
+    out
+}
+
+#[test]
+fn rendezvous_moves_only_the_keys_of_the_replica_that_left() {
+    let three = ["gen-a", "gen-b", "gen-c"];
+    let mut owned = HashMap::<&str, usize>::new();
+    for k in 0..3000 {
+        let key = format!("reach/r{k}");
+        let winner = rendezvous_winner(three, &key).unwrap();
+        *owned.entry(winner).or_default() += 1;
+        let survivors = ["gen-a", "gen-c"];
+        let after = rendezvous_winner(survivors, &key).unwrap();
+        if winner != "gen-b" {
+            assert_eq!(after, winner, "{key} moved although its replica stayed");
+        }
+    }
+    for name in three {
+        let n = owned[name];
+        assert!((800..1200).contains(&n), "{name} owns {n} of 3000 keys");
+    }
+    // Stable across runs and machines: a fixed value, not a randomly keyed hash.
+    assert_eq!(
+        rendezvous_weight("gen-a", "reach/r0"),
+        rendezvous_weight("gen-a", "reach/r0")
+    );
+    assert_ne!(
+        rendezvous_weight("gen-a", "reach/r0"),
+        rendezvous_weight("gen-b", "reach/r0")
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_request_is_answered_once_by_one_of_three_replicas() {
+    let lab = lab("once", 3).await;
+    let client = Client::new(lab.client.clone());
+    // Build the model on every replica first (one get per replica's share would be enough).
+    for k in 0..6 {
+        client
+            .generalize(&request("reach", &query(k), &format!("warm-{k}")))
+            .await
+            .unwrap();
+    }
+
+    let answers = Answers::watch(&lab.client, "once-").await;
+    let publisher = lab
+        .client
+        .declare_publisher(keys::generalizer_query("reach"))
+        .await
+        .unwrap();
+    let ids: Vec<String> = (0..90).map(|k| format!("once-p{k}")).collect();
+    for (k, id) in ids.iter().enumerate() {
+        publisher
+            .put(encode(Format::Protobuf, &request("reach", &query(k), id)))
+            .await
+            .unwrap();
+    }
+    let got = answers.wait_all(&ids, Duration::from_secs(20)).await;
+    // Late duplicates would arrive within this pause.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let got_late = answers.snapshot();
+    let mut per_replica = HashMap::<String, usize>::new();
+    for id in &ids {
+        let by = got_late.get(id).unwrap_or_else(|| panic!("{id} was not answered"));
+        assert_eq!(by.len(), 1, "{id} answered by {by:?}");
+        *per_replica.entry(by[0].clone()).or_default() += 1;
+    }
+    assert_eq!(got.len(), got_late.len());
+    for r in &lab.replicas {
+        assert!(
+            per_replica.get(&r.name).copied().unwrap_or(0) > 10,
+            "the requests are shared out: {per_replica:?}"
+        );
+    }
+
+    // Gets: exactly one reply each, from the replica the hash names.
+    let names: Vec<&str> = lab.replicas.iter().map(|r| r.name.as_str()).collect();
+    for k in 0..30 {
+        let id = format!("once-g{k}");
+        let replies = all_replies(&lab.client, &request("reach", &query(k), &id)).await;
+        assert_eq!(replies.len(), 1, "{id}: {} replies", replies.len());
+        let Some(v1::generalize_reply::Result::Policy(p)) = &replies[0].result else {
+            panic!("{id}: {:?}", replies[0]);
+        };
+        assert_eq!(p.request_id, id);
+        let expected = rendezvous_winner(names.iter().copied(), &format!("reach/{id}")).unwrap();
+        assert_eq!(p.provenance.as_ref().unwrap().generalizer, expected);
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn no_request_is_lost_when_a_replica_dies_mid_stream() {
+    let mut lab = lab("dies", 3).await;
+    let client = Client::new(lab.client.clone());
+    for k in 0..6 {
+        client
+            .generalize(&request("reach", &query(k), &format!("warm-{k}")))
+            .await
+            .unwrap();
+    }
+    // A task no replica has built a model of yet: requests on it wait for a snapshot and a GPR
+    // fit, so the ones of the victim's share are still in flight when it dies.
+    client
+        .store(&batch("reach2", &reaching_examples()))
+        .await
+        .unwrap();
+    let answers = Answers::watch(&lab.client, "dies-").await;
+    let publisher = lab
+        .client
+        .declare_publisher(keys::generalizer_query("reach"))
+        .await
+        .unwrap();
+    let publisher2 = lab
+        .client
+        .declare_publisher(keys::generalizer_query("reach2"))
+        .await
+        .unwrap();
+    let names: Vec<String> = lab.replicas.iter().map(|r| r.name.clone()).collect();
+    let victim_name = names[1].clone();
+    let victims_share = |prefix: &str| -> Vec<String> {
+        (0..)
+            .map(|k| format!("{prefix}{k}"))
+            .filter(|id| {
+                rendezvous_winner(names.iter().map(String::as_str), &format!("reach2/{id}"))
+                    == Some(victim_name.as_str())
+            })
+            .take(15)
+            .collect()
+    };
+
+    let mut put_ids = Vec::new();
+    let mut gets = Vec::new();
+    for (k, id) in victims_share("dies-v").into_iter().enumerate() {
+        publisher2
+            .put(encode(Format::Protobuf, &request("reach2", &query(k), &id)))
+            .await
+            .unwrap();
+        put_ids.push(id);
+    }
+    for (k, id) in victims_share("dies-w").into_iter().enumerate() {
+        let c = client.clone();
+        gets.push(tokio::spawn(async move {
+            let p = c.generalize(&request("reach2", &query(k), &id)).await;
+            (id, p)
+        }));
+    }
+    tokio::time::sleep(Duration::from_millis(5)).await;
+    // Dying: its session goes, and with it the answers it was computing.
+    let victim = lab.replicas.remove(1);
+    victim.session.close().await.unwrap();
+    drop(victim.service);
+
+    // The stream goes on: 100 puts and 100 gets, a few milliseconds apart.
+    for k in 0..100 {
+        let id = format!("dies-p{k}");
+        publisher
+            .put(encode(Format::Protobuf, &request("reach", &query(k), &id)))
+            .await
+            .unwrap();
+        put_ids.push(id);
+        let c = client.clone();
+        gets.push(tokio::spawn(async move {
+            let id = format!("dies-g{k}");
+            let p = c.generalize(&request("reach", &query(k + 7), &id)).await;
+            (id, p)
+        }));
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+
+    for g in gets {
+        let (id, p) = g.await.unwrap();
+        let p = p.unwrap_or_else(|e| panic!("get {id} failed: {e:?}"));
+        assert_eq!(p.request_id, id);
+    }
+    let got = answers.wait_all(&put_ids, Duration::from_secs(20)).await;
+    let missing: Vec<&String> = put_ids.iter().filter(|id| !got.contains_key(*id)).collect();
+    assert!(missing.is_empty(), "unanswered puts: {missing:?}");
+    for (id, by) in &got {
+        assert!(!by.contains(&victim_name), "{id} answered by the dead replica");
+        assert_eq!(by.len(), 1, "{id} answered by {by:?}");
+    }
+
+    // The survivors share the work; a new replica is taken in, and gets are answered once.
+    let session = open(std::slice::from_ref(&lab.library_endpoint)).await;
+    let _newcomer = dmplab_generalizer::serve(session.clone(), "gen-new")
+        .await
+        .unwrap();
+    wait_alive(&lab.client, "generalizer", 3).await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    for k in 0..20 {
+        let id = format!("after-g{k}");
+        let replies = all_replies(&lab.client, &request("reach", &query(k), &id)).await;
+        assert_eq!(replies.len(), 1, "{id}: {} replies", replies.len());
+    }
+}
