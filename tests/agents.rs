@@ -135,7 +135,11 @@ async fn seed(
             .collect(),
         config: Some(v1::TaskConfig {
             kind: kind as i32,
-            n_basis: if kind == MovementKind::Periodic { 25 } else { 30 },
+            n_basis: if kind == MovementKind::Periodic {
+                25
+            } else {
+                30
+            },
             bandwidth: 1.2,
             dof_names: dofs.clone(),
             extra_names: extras,
@@ -186,7 +190,10 @@ async fn report(lab: &Lab, id: &str) -> v1::ExecutionReport {
 
 async fn publish_policy(lab: &Lab, robot: &str, policy: &v1::Policy) {
     lab.client
-        .put(keys::robot_trajectory(robot), encode(Format::Protobuf, policy))
+        .put(
+            keys::robot_trajectory(robot),
+            encode(Format::Protobuf, policy),
+        )
         .encoding(zenoh::bytes::Encoding::APPLICATION_PROTOBUF)
         .await
         .unwrap();
@@ -342,14 +349,20 @@ async fn a_new_trajectory_preempts_and_starts_from_the_current_state() {
     let preempted = report(&lab, "first").await;
     assert_eq!(status(&preempted), ExecutionStatus::Preempted);
     let done = report(&lab, "second").await;
-    assert_eq!(status(&done), ExecutionStatus::Completed, "{}", done.message);
+    assert_eq!(
+        status(&done),
+        ExecutionStatus::Completed,
+        "{}",
+        done.message
+    );
     assert!(done.cartesian_error < 0.01);
 
     // The first feedback sample of the second execution is one servo tick after the state the
     // first one was preempted in: no jump.
     let mut start = None;
     while let Ok(Some(sample)) = feedback.try_recv() {
-        let f: v1::ExecutionFeedback = decode(Format::Protobuf, &sample.payload().to_bytes()).unwrap();
+        let f: v1::ExecutionFeedback =
+            decode(Format::Protobuf, &sample.payload().to_bytes()).unwrap();
         if f.request_id == "second" {
             start = Some(f);
             break;
@@ -357,7 +370,11 @@ async fn a_new_trajectory_preempts_and_starts_from_the_current_state() {
     }
     let start = start.expect("feedback of the second execution");
     let dt = RobotKind::Hoap.servo_period().as_secs_f64();
-    assert!((start.time - dt).abs() < 1e-12, "first tick at {}", start.time);
+    assert!(
+        (start.time - dt).abs() < 1e-12,
+        "first tick at {}",
+        start.time
+    );
     let limits = models::Hoap3Reach::new().limits().to_vec();
     for (j, (a, b)) in preempted
         .final_joints
@@ -404,7 +421,10 @@ async fn the_humanoid_follows_a_moving_object_and_corrects_the_vision_offset() {
     };
     let (a, b) = (truth(&estimates[0]), truth(&estimates[1]));
     let offset = (vision::estimate(&vision_model, &a) - a).norm();
-    assert!(offset > 0.02, "the vision error should be visible ({offset} m)");
+    assert!(
+        offset > 0.02,
+        "the vision error should be visible ({offset} m)"
+    );
     let path: vision::Path = Box::new(move |t: f64| {
         let s = ((t - 0.6) / 1.2).clamp(0.0, 1.0);
         a + (b - a) * (s * s * (3.0 - 2.0 * s))
@@ -416,7 +436,10 @@ async fn the_humanoid_follows_a_moving_object_and_corrects_the_vision_offset() {
         30.0,
         Duration::from_secs(10),
     );
-    let q: Vec<f64> = vision::estimate(&vision_model, &a).iter().copied().collect();
+    let q: Vec<f64> = vision::estimate(&vision_model, &a)
+        .iter()
+        .copied()
+        .collect();
     request(&lab, "humanoid-reach", &q, "follow", "humanoid").await;
     let r = report(&lab, "follow").await;
     assert_eq!(status(&r), ExecutionStatus::Completed, "{}", r.message);
@@ -451,7 +474,13 @@ async fn the_arm_throws_onto_in_between_targets_and_the_humanoid_drums() {
         let r = report(&lab, &id).await;
         assert_eq!(status(&r), ExecutionStatus::Completed, "{}", r.message);
         assert_eq!(r.landing.len(), 3);
-        assert!(r.miss < 0.05, "throw {k} to {q:?} misses by {} m", r.miss);
+        // The arm's grid is 25 cm x 15 cm; the reproduction's worst throw on its 25 cm grid
+        // misses by 2.138 cm (docs/reproduction.md, Table III, ABM, full area).
+        assert!(
+            r.miss < 0.02138,
+            "throw {k} to {q:?} misses by {} m",
+            r.miss
+        );
     }
 
     let drums = teach::humanoid_drumming().unwrap();

@@ -7,6 +7,7 @@ mod client;
 mod demo;
 mod repro;
 mod robots_demo;
+mod rollout;
 mod seed;
 mod serve;
 mod up;
@@ -27,6 +28,8 @@ enum Command {
     /// Fit a DMP to a 7-DOF minimum-jerk demonstration, roll it out with every integrator and
     /// report the reproduction error and timings.
     Demo,
+    /// Integrate a policy (e.g. saved with `dmplab query --json`) and print its rollout.
+    Rollout(rollout::RolloutArgs),
     /// Reproduce a simulated study of Section III: its table with the paper's numbers beside
     /// ours, and its figures.
     Repro(repro::ReproArgs),
@@ -57,6 +60,7 @@ fn main() -> Result<()> {
     match command {
         Command::Demo => demo::run(),
         Command::Repro(args) => repro::run(args),
+        Command::Rollout(args) => rollout::run(args),
         networked => {
             init_logging();
             tokio::runtime::Builder::new_multi_thread()
@@ -73,7 +77,9 @@ fn main() -> Result<()> {
                         Command::Import(a) => client::import(a).await,
                         Command::Tasks(a) => client::tasks(a).await,
                         Command::Query(a) => client::query(a).await,
-                        Command::Demo | Command::Repro(_) => unreachable!("handled above"),
+                        Command::Demo | Command::Repro(_) | Command::Rollout(_) => {
+                            unreachable!("handled above")
+                        }
                     }
                 })
         }
@@ -83,7 +89,9 @@ fn main() -> Result<()> {
 /// Logs to stderr; `RUST_LOG` overrides (default: dmplab at info, Zenoh at warn).
 fn init_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-        tracing_subscriber::EnvFilter::new("warn,dmplab_library=info,dmplab_generalizer=info,dmplab_agents=info")
+        tracing_subscriber::EnvFilter::new(
+            "warn,dmplab_library=info,dmplab_generalizer=info,dmplab_agents=info",
+        )
     });
     use std::io::IsTerminal;
     let _ = tracing_subscriber::fmt()

@@ -122,7 +122,10 @@ pub async fn run(session: &zenoh::Session, client: &Client) -> Result<Vec<RobotR
             task: "hoap-reach",
             query: fmt_query(&q),
             status: status_name(&r),
-            outcome: format!("hand ends {:.2} mm from the target", r.cartesian_error * 1e3),
+            outcome: format!(
+                "hand ends {:.2} mm from the target",
+                r.cartesian_error * 1e3
+            ),
             answer_ms: ms,
         });
     }

@@ -113,8 +113,8 @@ pub async fn agent(args: AgentArgs) -> Result<()> {
         .with_context(|| format!("unknown robot {}", args.robot))?;
     let id = args.id.unwrap_or_else(|| kind.name().to_string());
     let session = open(&args.session).await?;
-    let agent = dmplab_agents::serve(session.clone(), dmplab_agents::AgentConfig::new(kind, &id))
-        .await?;
+    let agent =
+        dmplab_agents::serve(session.clone(), dmplab_agents::AgentConfig::new(kind, &id)).await?;
     eprintln!(
         "{} agent {id} listening on dmplab/robots/{id}/trajectory (Ctrl-C stops)",
         kind.name()

@@ -4,8 +4,8 @@
 //! start; demo queries sent over Zenoh, executed, and their results shown; then it keeps serving
 //! until Ctrl-C.
 
-use crate::{robots_demo, seed};
 use crate::serve::{default_data_dir, default_instance, wait_for_ctrl_c};
+use crate::{robots_demo, seed};
 use anyhow::{Context, Result};
 use clap::Args;
 use dmp::{Generalized, Policy};

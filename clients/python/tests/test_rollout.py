@@ -1,5 +1,5 @@
 """A DMP received from the generalizer, integrated in Python, against the Rust rollout of the
-same policy (tests/rust_rollout: `dmp::rollout`, the core the robot agents integrate with)."""
+same policy (`dmplab rollout`: `dmp::rollout`, the core the robot agents integrate with)."""
 
 from __future__ import annotations
 

@@ -237,7 +237,8 @@ impl DiscreteDmp {
     /// Eq (23) from the shifted activations in `scratch[active]`.
     #[inline]
     fn weighted(&self, x: f64, active: Range<usize>, scratch: &[f64], out: &mut [f64]) {
-        let stride = lanes(out.len());
+        let stride = lanes(self.goal.len());
+        debug_assert_eq!(out.len(), self.goal.len());
         debug_assert_eq!(stride * scratch.len(), self.weights_by_basis.len());
         let w = &self.weights_by_basis[active.start * stride..active.end * stride];
         let psi = &scratch[active];

@@ -188,7 +188,6 @@ fn hull_distance(points: &[Vec<f64>], q: &[f64]) -> f64 {
                     let n = lambda.len() as f64;
                     lambda.iter_mut().for_each(|l| *l = 1.0 / n);
                 }
-                x = combine(&corral, &lambda);
                 continue;
             };
             if mu.iter().all(|&v| v > 1e-14) {

@@ -4,17 +4,17 @@
 //!
 //! `cargo bench -p dmplab-agents --bench servo`
 
+use divan::Bencher;
+use dmplab_agents::RobotKind;
 use dmplab_agents::backend::JointState;
 use dmplab_agents::plan::{self, Robot};
 use dmplab_agents::servo::Execution;
-use dmplab_agents::RobotKind;
 use dmplab_proto::codec::Format;
 use dmplab_proto::v1::{self, MovementKind};
 use dmplab_robots::vision::StereoVision;
 use dmplab_robots::{Kinematics, models, teach};
 use dmplab_service::convert::{self, PolicyContext, example_to_wire};
 use dmplab_service::task_model::TaskModel;
-use divan::Bencher;
 use std::sync::OnceLock;
 use std::time::Instant;
 
@@ -101,8 +101,15 @@ fn servo_tick_with_goal_update(bencher: Bencher) {
     };
     let y0 = f.policy.y0.clone();
     let state = JointState::at_rest(y0);
-    let plan = plan::prepare(&f.policy, &robot, &state, false, Format::Protobuf, Instant::now())
-        .unwrap();
+    let plan = plan::prepare(
+        &f.policy,
+        &robot,
+        &state,
+        false,
+        Format::Protobuf,
+        Instant::now(),
+    )
+    .unwrap();
     let mut execution = Execution::start(Box::new(plan), &state, dt).ok().unwrap();
     let mut command = vec![0.0; kin.dof()];
     let mut velocity = vec![0.0; kin.dof()];
@@ -124,5 +131,9 @@ fn regeneralize_humanoid_weights(bencher: Bencher) {
         variance: false,
         ..Default::default()
     };
-    bencher.bench(|| f.model.generalize(divan::black_box(&f.query), &options).unwrap());
+    bencher.bench(|| {
+        f.model
+            .generalize(divan::black_box(&f.query), &options)
+            .unwrap()
+    });
 }

@@ -57,7 +57,8 @@ pub fn check_limits(
 ) -> Option<LimitViolation> {
     const SLACK: f64 = 1e-9;
     for (joint, ((l, &p), &v)) in limits.iter().zip(position).zip(velocity).enumerate() {
-        if !(p >= l.lower - SLACK && p <= l.upper + SLACK) {
+        let inside = p >= l.lower - SLACK && p <= l.upper + SLACK;
+        if !inside {
             let bound = if p < l.lower { l.lower } else { l.upper };
             return Some(LimitViolation {
                 joint,
@@ -66,7 +67,8 @@ pub fn check_limits(
                 bound,
             });
         }
-        if !(v.abs() <= l.max_velocity * (1.0 + SLACK)) {
+        let slow_enough = v.abs() <= l.max_velocity * (1.0 + SLACK);
+        if !slow_enough {
             return Some(LimitViolation {
                 joint,
                 kind: LimitKind::Velocity,
@@ -166,11 +168,21 @@ mod tests {
         robot.read(&mut s);
         assert_eq!(s.position, vec![0.5, -0.5]);
         let err = robot.command(&[0.5, 1.5], &[0.0, 0.0]).unwrap_err();
-        assert_eq!((err.joint, err.kind, err.bound), (1, LimitKind::Position, 1.0));
+        assert_eq!(
+            (err.joint, err.kind, err.bound),
+            (1, LimitKind::Position, 1.0)
+        );
         let err = robot.command(&[0.5, 0.0], &[-3.0, 0.0]).unwrap_err();
-        assert_eq!((err.joint, err.kind, err.bound), (0, LimitKind::Velocity, -2.0));
+        assert_eq!(
+            (err.joint, err.kind, err.bound),
+            (0, LimitKind::Velocity, -2.0)
+        );
         robot.read(&mut s);
-        assert_eq!(s.position, vec![0.5, -0.5], "illegal commands are not executed");
+        assert_eq!(
+            s.position,
+            vec![0.5, -0.5],
+            "illegal commands are not executed"
+        );
         assert!(check_limits(&limits(), &[f64::NAN, 0.0], &[0.0, 0.0]).is_some());
     }
 }

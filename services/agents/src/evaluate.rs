@@ -31,10 +31,10 @@ impl Outcome {
             [x, y, z] => Some(Vector3::new(*x, *y, *z)),
             _ => None,
         };
-        if extra_names.iter().any(|n| n == "release_time") {
-            if let Some(target) = throw_target(query) {
-                return Outcome::Throw { target };
-            }
+        if extra_names.iter().any(|n| n == "release_time")
+            && let Some(target) = throw_target(query)
+        {
+            return Outcome::Throw { target };
         }
         match (periodic, query, point) {
             (true, [h], _) => Outcome::Drum {
@@ -66,15 +66,20 @@ pub fn cymbal_point(height: f64) -> Vector3<f64> {
 /// Where a ball released at `position` with `velocity` crosses the horizontal plane
 /// z = `height` on its way down, by the ballistic flight of eq (20)
 /// (p(t) = p_r + v_r t - g t^2 e_z / 2). `None` when it never comes down to that height.
-pub fn landing(position: Vector3<f64>, velocity: Vector3<f64>, height: f64) -> Option<Vector3<f64>> {
+pub fn landing(
+    position: Vector3<f64>,
+    velocity: Vector3<f64>,
+    height: f64,
+) -> Option<Vector3<f64>> {
     // z(t) = z_r + v_z t - g t^2 / 2 = height: take the later root (descending crossing).
     let (a, b, c) = (-0.5 * GRAVITY, velocity.z, position.z - height);
     let disc = b * b - 4.0 * a * c;
-    if !(disc >= 0.0) {
+    // NaN-safe: a NaN discriminant or time fails these tests.
+    if disc.is_nan() || disc < 0.0 {
         return None;
     }
     let t = (-b - disc.sqrt()) / (2.0 * a);
-    if !(t >= 0.0) {
+    if t.is_nan() || t < 0.0 {
         return None;
     }
     Some(Vector3::new(
@@ -91,7 +96,12 @@ mod tests {
     #[test]
     fn landing_follows_eq_20() {
         // Thrown horizontally at 3 m/s from 1.25 m: falls for 0.5048 s.
-        let p = landing(Vector3::new(0.0, 0.0, 1.25), Vector3::new(3.0, 0.0, 0.0), 0.0).unwrap();
+        let p = landing(
+            Vector3::new(0.0, 0.0, 1.25),
+            Vector3::new(3.0, 0.0, 0.0),
+            0.0,
+        )
+        .unwrap();
         let t = (2.0 * 1.25 / GRAVITY).sqrt();
         assert!((p.x - 3.0 * t).abs() < 1e-12 && p.z == 0.0);
         // Up and back down to its own height: range v^2 sin(2a) / g.
@@ -105,9 +115,18 @@ mod tests {
     fn outcome_follows_the_policy() {
         let none: [String; 0] = [];
         let release = ["release_time".to_string()];
-        assert!(matches!(Outcome::of(false, &[0.1, 0.2, 0.3], &none), Outcome::Reach { .. }));
-        assert!(matches!(Outcome::of(true, &[0.4], &none), Outcome::Drum { .. }));
-        assert!(matches!(Outcome::of(false, &[2.0, 0.5], &release), Outcome::Throw { .. }));
+        assert!(matches!(
+            Outcome::of(false, &[0.1, 0.2, 0.3], &none),
+            Outcome::Reach { .. }
+        ));
+        assert!(matches!(
+            Outcome::of(true, &[0.4], &none),
+            Outcome::Drum { .. }
+        ));
+        assert!(matches!(
+            Outcome::of(false, &[2.0, 0.5], &release),
+            Outcome::Throw { .. }
+        ));
         assert_eq!(Outcome::of(false, &[0.1], &none), Outcome::None);
     }
 }

@@ -13,10 +13,10 @@ pub mod backend;
 pub mod evaluate;
 pub mod motion;
 pub mod plan;
-pub mod robot;
 pub mod reports;
-pub mod servo;
+pub mod robot;
 pub mod service;
+pub mod servo;
 pub mod vision;
 
 pub use backend::{Backend, JointState, SimRobot};

@@ -66,11 +66,15 @@ pub struct Rejection {
 }
 
 impl Rejection {
-    fn invalid(message: impl Into<String>, field: &str) -> Self {
-        Self {
+    fn invalid(message: impl Into<String>, field: &str) -> Box<Self> {
+        Box::new(Self {
             error: error(ErrorCode::InvalidArgument, message, field),
             limit: None,
-        }
+        })
+    }
+
+    fn wire(error: v1::Error) -> Box<Self> {
+        Box::new(Self { error, limit: None })
     }
 }
 
@@ -98,8 +102,8 @@ pub fn prepare(
     busy: bool,
     format: Format,
     received: Instant,
-) -> Result<Plan, Rejection> {
-    let policy = convert::policy_from_wire(wire).map_err(|error| Rejection { error, limit: None })?;
+) -> Result<Plan, Box<Rejection>> {
+    let policy = convert::policy_from_wire(wire).map_err(Rejection::wire)?;
     let periodic = matches!(policy, Policy::Periodic(_));
     if periodic && !robot.executes_periodic {
         return Err(Rejection::invalid(
@@ -113,7 +117,7 @@ pub fn prepare(
     let joints = map_joints(wire, &policy, robot.kinematics)?;
     let goal_model = match &wire.goal_model {
         Some(m) if !m.goals.is_empty() => {
-            let model = GoalModel::from_wire(m).map_err(|error| Rejection { error, limit: None })?;
+            let model = GoalModel::from_wire(m).map_err(Rejection::wire)?;
             if model.dofs() != joints.len() || model.query_dim() != wire.query.len() {
                 return Err(Rejection::invalid(
                     format!(
@@ -175,7 +179,10 @@ pub fn prepare(
                 // rest where the cycle nearly stops is small; the rollout check below sees it.
                 let (rephased, target) = join_limit_cycle(p, robot.dt, robot.limits, &joints)?;
                 policy = Policy::Periodic(rephased);
-                (StartState::at_rest(&target.position), vec![0.0; joints.len()])
+                (
+                    StartState::at_rest(&target.position),
+                    vec![0.0; joints.len()],
+                )
             }
         };
         let far = moving
@@ -207,7 +214,7 @@ pub fn prepare(
         skip_variance: true,
         omit_goal_model: true,
     }))
-    .map_err(|error| Rejection { error, limit: None })?;
+    .map_err(Rejection::wire)?;
     options.variance = false;
     Ok(Plan {
         request_id: wire.request_id.clone(),
@@ -238,7 +245,7 @@ fn join_limit_cycle(
     dt: f64,
     limits: &[JointLimit],
     joints: &[usize],
-) -> Result<(PeriodicDmp, StartState), Rejection> {
+) -> Result<(PeriodicDmp, StartState), Box<Rejection>> {
     let invalid = |e: dmp::Error| Rejection::invalid(e.to_string(), "policy");
     let period = std::f64::consts::TAU / p.omega();
     let steps = (period / dt).ceil().max(8.0) as usize;
@@ -288,7 +295,7 @@ fn plan_approach(
     joints: &[usize],
     state: &JointState,
     robot: &Robot<'_>,
-) -> Result<Approach, Rejection> {
+) -> Result<Approach, Box<Rejection>> {
     let mut duration = joints
         .iter()
         .enumerate()
@@ -353,7 +360,7 @@ fn map_joints(
     wire: &v1::Policy,
     policy: &Policy,
     kin: &dyn Kinematics,
-) -> Result<Vec<usize>, Rejection> {
+) -> Result<Vec<usize>, Box<Rejection>> {
     let dofs = match policy {
         Policy::Discrete(d) => d.dofs(),
         Policy::Periodic(p) => p.dofs(),
@@ -410,7 +417,7 @@ fn check_rollout(
     state: &JointState,
     robot: &Robot<'_>,
     duration: f64,
-) -> Result<(), Rejection> {
+) -> Result<(), Box<Rejection>> {
     let mut motion = Motion::new(policy, robot.dt, start)
         .map_err(|e| Rejection::invalid(e.to_string(), "policy"))?;
     let mut position = state.position.clone();
@@ -429,9 +436,13 @@ fn check_rollout(
     Ok(())
 }
 
-fn limit_rejection(robot: &Robot<'_>, v: crate::backend::LimitViolation, time: f64) -> Rejection {
+fn limit_rejection(
+    robot: &Robot<'_>,
+    v: crate::backend::LimitViolation,
+    time: f64,
+) -> Box<Rejection> {
     let joint = robot.kinematics.joint_names()[v.joint];
-    Rejection {
+    Box::new(Rejection {
         error: error(
             ErrorCode::InvalidArgument,
             format!(
@@ -449,7 +460,7 @@ fn limit_rejection(robot: &Robot<'_>, v: crate::backend::LimitViolation, time: f
             bound: v.bound,
             time,
         }),
-    }
+    })
 }
 
 #[cfg(test)]
@@ -498,7 +509,7 @@ mod tests {
         )
     }
 
-    fn check(policy: &v1::Policy, state: &JointState, busy: bool) -> Result<Plan, Rejection> {
+    fn check(policy: &v1::Policy, state: &JointState, busy: bool) -> Result<Plan, Box<Rejection>> {
         let kin = Hoap3Reach::new();
         let settings = RobotKind::Hoap.settings();
         let robot = Robot {
@@ -508,7 +519,14 @@ mod tests {
             executes_periodic: false,
             settings: &settings,
         };
-        prepare(policy, &robot, state, busy, Format::Protobuf, Instant::now())
+        prepare(
+            policy,
+            &robot,
+            state,
+            busy,
+            Format::Protobuf,
+            Instant::now(),
+        )
     }
 
     #[test]
@@ -543,12 +561,21 @@ mod tests {
 
         let mut p = reach([0.6, -0.3, 0.2, -1.0], 1.5);
         p.dof_names[1] = p.dof_names[0].clone();
-        assert_eq!(check(&p, &start, false).unwrap_err().error.field, "dof_names");
+        assert_eq!(
+            check(&p, &start, false).unwrap_err().error.field,
+            "dof_names"
+        );
         p.dof_names[1] = "WR".into(); // the 4-DOF reaching model holds the wrist
-        assert_eq!(check(&p, &start, false).unwrap_err().error.field, "dof_names");
+        assert_eq!(
+            check(&p, &start, false).unwrap_err().error.field,
+            "dof_names"
+        );
         p.dof_names[1] = "SAA".into();
         p.dof_names.clear();
-        assert!(check(&p, &start, false).is_ok(), "unnamed DOFs map one to one");
+        assert!(
+            check(&p, &start, false).is_ok(),
+            "unnamed DOFs map one to one"
+        );
         p.goal.pop();
         assert_eq!(check(&p, &start, false).unwrap_err().error.field, "weights");
     }

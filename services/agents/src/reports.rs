@@ -28,8 +28,7 @@ impl ReportCollector {
             .declare_subscriber(keys::robot_report("*"))
             .await
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        let reports: Arc<(Mutex<HashMap<String, v1::ExecutionReport>>, Notify)> =
-            Arc::default();
+        let reports: Arc<(Mutex<HashMap<String, v1::ExecutionReport>>, Notify)> = Arc::default();
         let sink = reports.clone();
         let task = tokio::spawn(async move {
             while let Ok(sample) = subscriber.recv_async().await {

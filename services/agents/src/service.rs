@@ -289,10 +289,11 @@ impl Shared {
         match prepared {
             Ok((_, Ok(plan))) => {
                 *self.running.lock().unwrap_or_else(|p| p.into_inner()) =
-                    Some((plan.task.clone(), plan.options.clone()));
+                    Some((plan.task.clone(), plan.options));
                 self.send(Command::Execute(Box::new(plan)));
             }
-            Ok((policy, Err(Rejection { error, limit }))) => {
+            Ok((policy, Err(rejection))) => {
+                let Rejection { error, limit } = *rejection;
                 self.reject(&policy.request_id, &policy.task, format, error, limit)
             }
             Err(e) => self.reject(
@@ -391,7 +392,7 @@ impl Shared {
         query: Vec<f64>,
     ) -> Result<(), v1::Error> {
         let model = self.models.get(&self.client, task).await?;
-        let options = options.clone();
+        let options = *options;
         let request_id = self
             .snapshot
             .lock()
@@ -413,9 +414,7 @@ impl Shared {
             Ok::<_, v1::Error>((weights, us, query))
         })
         .await
-        .map_err(|e| {
-            dmplab_service::wire::error(v1::ErrorCode::Internal, e.to_string(), "")
-        })??;
+        .map_err(|e| dmplab_service::wire::error(v1::ErrorCode::Internal, e.to_string(), ""))??;
         self.send(Command::Weights {
             request_id,
             query,

@@ -71,8 +71,10 @@ pub struct Servo {
 
 enum Stage {
     /// The move onto the DMP's start (`plan.approach`); `t` counts from its beginning.
-    Approach { t: f64 },
-    Moving(Motion),
+    Approach {
+        t: f64,
+    },
+    Moving(Box<Motion>),
 }
 
 /// One execution on the servo thread: the approach move, then the DMP. Public for the servo
@@ -191,9 +193,10 @@ impl Servo {
                 s.busy = active.is_some();
                 match &active {
                     Some(e) => {
-                        if s.weights_query.as_ref().is_none_or(|(id, q)| {
-                            id != &e.plan.request_id || q != &e.weights_query
-                        }) {
+                        if s.weights_query
+                            .as_ref()
+                            .is_none_or(|(id, q)| id != &e.plan.request_id || q != &e.weights_query)
+                        {
                             s.weights_query =
                                 Some((e.plan.request_id.clone(), e.weights_query.clone()));
                         }
@@ -296,7 +299,8 @@ impl Servo {
         if e.regeneralizations > 0 {
             r.regeneralize_time_us = e.regeneralize_us / f64::from(e.regeneralizations);
         }
-        if matches!(e.stage, Stage::Moving(_)) && matches!(e.plan.policy, dmp::Policy::Discrete(_)) {
+        if matches!(e.stage, Stage::Moving(_)) && matches!(e.plan.policy, dmp::Policy::Discrete(_))
+        {
             r.joint_error = e
                 .plan
                 .joints
@@ -315,10 +319,7 @@ impl Servo {
             }
             Outcome::Throw { target } => {
                 r.target = target.iter().copied().collect();
-                match e
-                    .released
-                    .and_then(|(p, v)| landing(p, v, target.z))
-                {
+                match e.released.and_then(|(p, v)| landing(p, v, target.z)) {
                     Some(p) => {
                         r.landing = p.iter().copied().collect();
                         r.miss = (p - target).norm();
@@ -365,7 +366,7 @@ impl Execution {
                     velocity: plan.joints.iter().map(|&j| state.velocity[j]).collect(),
                 };
                 match Motion::new(&plan.policy, dt, &start) {
-                    Ok(m) => Stage::Moving(m),
+                    Ok(m) => Stage::Moving(Box::new(m)),
                     Err(e) => return Err((plan, e.to_string())),
                 }
             }
@@ -421,7 +422,7 @@ impl Execution {
             if *t >= approach.duration {
                 // The plan was validated from this very start, so the stepper builds.
                 match Motion::new(&self.plan.policy, dt, &approach.start) {
-                    Ok(m) => self.stage = Stage::Moving(m),
+                    Ok(m) => self.stage = Stage::Moving(Box::new(m)),
                     Err(_) => return true,
                 }
             }
