@@ -7,6 +7,10 @@
 //!   generalization, policy encode, Zenoh back, decode), p50 / p99 / max;
 //! - throughput: several client sessions, each keeping a window of requests in flight.
 //!
+//! - the floor: a bare Zenoh `get` between the same two sessions, answered from the queryable's
+//!   callback with a payload the size of a lean policy, so the cost of Zenoh and the loopback
+//!   hops is split from ours.
+//!
 //! Not a test: it asserts nothing, it prints numbers. The request asks for the policy without
 //! the GPR goal model (`omit_goal_model`) and without variances, as a robot's bulk queries would;
 //! a second latency line shows the full answer.
@@ -111,6 +115,39 @@ fn main() {
         latency(&client, 200, true).await;
 
         let n = 2000;
+        let policy_bytes = dmplab_proto::codec::encode(
+            dmplab_proto::codec::Format::Protobuf,
+            &client.generalize(&request(query_point(1), "size", true)).await.unwrap(),
+        );
+        let echo = gen_session
+            .declare_queryable("dmplab/bench/echo")
+            .callback(move |q| {
+                use zenoh::Wait;
+                let _ = q.reply(q.key_expr().clone(), policy_bytes.clone()).wait();
+            })
+            .await
+            .unwrap();
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        let mut us = Vec::with_capacity(n);
+        for _ in 0..n + 200 {
+            let t = Instant::now();
+            let replies = client
+                .session()
+                .get("dmplab/bench/echo")
+                .consolidation(zenoh::query::ConsolidationMode::None)
+                .await
+                .unwrap();
+            while replies.recv_async().await.is_ok() {}
+            us.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+        let mut us = us.split_off(200);
+        us.sort_by(f64::total_cmp);
+        println!(
+            "floor: bare Zenoh get, reply from the callback, {n} sequential: p50 {:.0} us, p99 {:.0} us",
+            percentile(&us, 0.5),
+            percentile(&us, 0.99)
+        );
+        drop(echo);
         for (label, lean) in [("policy only", true), ("with variances + goal model", false)] {
             let us = latency(&client, n, lean).await;
             println!(

@@ -14,51 +14,12 @@ use dmplab_robots::vision::StereoVision;
 use dmplab_robots::{Kinematics, models, teach};
 use dmplab_service::client::Client;
 use dmplab_service::convert::{self, example_to_wire};
-use dmplab_service::session::loopback_peer;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU16, Ordering};
 use std::time::Duration;
 use zenoh::Session;
 
-static NEXT_PORT: AtomicU16 = AtomicU16::new(0);
-
-/// A loopback port unique to this test process, below the ephemeral range.
-fn port() -> u16 {
-    let base = 10000 + (std::process::id() % 300) as u16 * 64;
-    let n = NEXT_PORT.fetch_add(1, Ordering::SeqCst);
-    assert!(n < 64, "tests/agents.rs uses at most 64 ports");
-    base + n
-}
-
-fn endpoint(port: u16) -> String {
-    format!("tcp/127.0.0.1:{port}")
-}
-
-async fn open(listen: &[String], connect: &[String]) -> Session {
-    let listen = if listen.is_empty() {
-        vec![endpoint(port())]
-    } else {
-        listen.to_vec()
-    };
-    zenoh::open(loopback_peer(&listen, connect).unwrap())
-        .await
-        .unwrap()
-}
-
-async fn wait_alive(session: &Session, service: &str, instance: &str) {
-    for _ in 0..400 {
-        let replies = session
-            .liveliness()
-            .get(keys::alive(service, instance))
-            .await
-            .unwrap();
-        if replies.recv_async().await.is_ok() {
-            return;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    panic!("{service}/{instance} never became visible");
-}
+mod common;
+use common::{endpoint, open, port, wait_alive};
 
 /// Library + generalizer + all three agents + a client, each service on its own session.
 struct Lab {

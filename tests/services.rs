@@ -9,40 +9,13 @@ use dmplab_proto::v1::{self, ErrorCode};
 use dmplab_repro::reaching::Reaching;
 use dmplab_service::client::Client;
 use dmplab_service::convert::{self, example_to_wire};
-use dmplab_service::session::loopback_peer;
 use std::collections::HashMap;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU16, Ordering};
 use std::time::Duration;
 use zenoh::Session;
 
-static NEXT_PORT: AtomicU16 = AtomicU16::new(0);
-
-/// A loopback port unique to this test process, below the kernel's ephemeral range (32768 and
-/// up), so no outgoing connection of another session can be holding it.
-fn port() -> u16 {
-    let base = 10000 + (std::process::id() % 300) as u16 * 64;
-    let n = NEXT_PORT.fetch_add(1, Ordering::SeqCst);
-    assert!(n < 64, "tests/services.rs uses at most 64 ports");
-    base + n
-}
-
-fn endpoint(port: u16) -> String {
-    format!("tcp/127.0.0.1:{port}")
-}
-
-/// A peer session. Every peer listens on its own port: peers do not route for each other, and
-/// gossip can only tell peers how to reach one another directly if they listen.
-async fn open(listen: &[String], connect: &[String]) -> Session {
-    let listen = if listen.is_empty() {
-        vec![endpoint(port())]
-    } else {
-        listen.to_vec()
-    };
-    zenoh::open(loopback_peer(&listen, connect).unwrap())
-        .await
-        .unwrap()
-}
+mod common;
+use common::{endpoint, open, port, wait_alive};
 
 /// Library and generalizer on their own sessions; returns (client session, data dir, handles).
 struct Lab {
@@ -67,8 +40,8 @@ async fn lab(dir: Option<std::path::PathBuf>) -> Lab {
         .await
         .unwrap();
     let client = open(&[], std::slice::from_ref(&lib_ep)).await;
-    wait_alive(&client, "generalizer").await;
-    wait_alive(&client, "library").await;
+    wait_alive(&client, "generalizer", "*").await;
+    wait_alive(&client, "library", "*").await;
     Lab {
         client,
         library,
@@ -87,23 +60,6 @@ fn tempdir(name: &str) -> std::path::PathBuf {
     ));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-/// Waits until a liveliness token of `service` is visible (the service's declarations have
-/// reached this session).
-async fn wait_alive(session: &Session, service: &str) {
-    for _ in 0..400 {
-        let replies = session
-            .liveliness()
-            .get(keys::alive(service, "*"))
-            .await
-            .unwrap();
-        if replies.recv_async().await.is_ok() {
-            return;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    panic!("{service} never became visible");
 }
 
 fn reaching_examples() -> Vec<Example> {
@@ -245,7 +201,7 @@ async fn many_clients_many_queries_each_answered_once() {
         clients.push(open(&[], std::slice::from_ref(&lab.library_endpoint)).await);
     }
     for c in &clients {
-        wait_alive(c, "generalizer").await;
+        wait_alive(c, "generalizer", "*").await;
     }
     let mut handles = Vec::new();
     for (ci, session) in clients.into_iter().enumerate() {
@@ -553,7 +509,7 @@ fn sigkill_during_bulk_import_keeps_every_acknowledged_example() {
         .unwrap();
     let acked: Vec<String> = rt.block_on(async {
         let session = open(&[], &[endpoint(port)]).await;
-        wait_alive(&session, "library").await;
+        wait_alive(&session, "library", "*").await;
         let client = Client::new(session).with_timeout(Duration::from_secs(5));
         let examples = reaching_examples();
         let mut acked = Vec::new();
@@ -607,7 +563,7 @@ async fn generalizer_without_library_answers_library_unavailable() {
         .await
         .unwrap();
     let client_session = open(&[], std::slice::from_ref(&gen_ep)).await;
-    wait_alive(&client_session, "generalizer").await;
+    wait_alive(&client_session, "generalizer", "*").await;
     let e = Client::new(client_session)
         .generalize(&request("reach", &[0.3, 0.0], "x"))
         .await
