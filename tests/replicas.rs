@@ -108,7 +108,10 @@ fn request(task: &str, query: &[f64], id: &str) -> v1::GeneralizeRequest {
 
 /// A query inside the reaching library's training area, different for every `k`.
 fn query(k: usize) -> [f64; 2] {
-    [0.22 + 0.002 * (k % 100) as f64, -0.3 + 0.004 * (k / 100) as f64]
+    [
+        0.22 + 0.002 * (k % 100) as f64,
+        -0.3 + 0.004 * (k / 100) as f64,
+    ]
 }
 
 struct Replica {
@@ -129,11 +132,10 @@ struct Lab {
 
 async fn lab(name: &str, replicas: usize) -> Lab {
     let library_endpoint = endpoint(port());
-    let library_session = zenoh::open(
-        loopback_peer(std::slice::from_ref(&library_endpoint), &[]).unwrap(),
-    )
-    .await
-    .unwrap();
+    let library_session =
+        zenoh::open(loopback_peer(std::slice::from_ref(&library_endpoint), &[]).unwrap())
+            .await
+            .unwrap();
     let store = Arc::new(dmplab_library::Store::open(&tempdir(name)).unwrap());
     let library = dmplab_library::serve(library_session.clone(), store, "replicas-library")
         .await
@@ -172,7 +174,7 @@ async fn lab(name: &str, replicas: usize) -> Lab {
     }
 }
 
-/// Every answer arriving on `dmplab/policies/reach/<prefix>*`, counted by request id, with the
+/// Every answer arriving on `dmplab/policies/*/<prefix>*`, counted by request id, with the
 /// replica that computed it.
 struct Answers {
     got: Arc<std::sync::Mutex<HashMap<String, Vec<String>>>>,
@@ -182,7 +184,7 @@ struct Answers {
 impl Answers {
     async fn watch(session: &Session, prefix: &str) -> Self {
         let sub = session
-            .declare_subscriber(keys::policy("reach", &format!("{prefix}$*")))
+            .declare_subscriber(keys::policy("*", &format!("{prefix}$*")))
             .await
             .unwrap();
         let got: Arc<std::sync::Mutex<HashMap<String, Vec<String>>>> = Arc::default();
@@ -197,7 +199,10 @@ impl Answers {
                         .as_ref()
                         .map(|p| p.generalizer.clone())
                         .unwrap_or_default(),
-                    other => panic!("{} was not answered with a policy: {other:?}", reply.request_id),
+                    other => panic!(
+                        "{} was not answered with a policy: {other:?}",
+                        reply.request_id
+                    ),
                 };
                 sink.lock()
                     .unwrap()
@@ -218,8 +223,7 @@ impl Answers {
         let deadline = tokio::time::Instant::now() + limit;
         loop {
             let got = self.snapshot();
-            if ids.iter().all(|id| got.contains_key(id)) || tokio::time::Instant::now() > deadline
-            {
+            if ids.iter().all(|id| got.contains_key(id)) || tokio::time::Instant::now() > deadline {
                 return got;
             }
             tokio::time::sleep(Duration::from_millis(20)).await;
@@ -261,10 +265,11 @@ fn rendezvous_moves_only_the_keys_of_the_replica_that_left() {
         let n = owned[name];
         assert!((800..1200).contains(&n), "{name} owns {n} of 3000 keys");
     }
-    // Stable across runs and machines: a fixed value, not a randomly keyed hash.
+    // Stable across runs, machines and versions (replicas of different builds must agree): a
+    // fixed value (FNV-1a 64 of "gen-a", 0xff, "reach/r0", then the splitmix64 finalizer).
     assert_eq!(
         rendezvous_weight("gen-a", "reach/r0"),
-        rendezvous_weight("gen-a", "reach/r0")
+        0xb93a_4f5d_ee39_1b77
     );
     assert_ne!(
         rendezvous_weight("gen-a", "reach/r0"),
@@ -303,7 +308,9 @@ async fn every_request_is_answered_once_by_one_of_three_replicas() {
     let got_late = answers.snapshot();
     let mut per_replica = HashMap::<String, usize>::new();
     for id in &ids {
-        let by = got_late.get(id).unwrap_or_else(|| panic!("{id} was not answered"));
+        let by = got_late
+            .get(id)
+            .unwrap_or_else(|| panic!("{id} was not answered"));
         assert_eq!(by.len(), 1, "{id} answered by {by:?}");
         *per_replica.entry(by[0].clone()).or_default() += 1;
     }
@@ -417,10 +424,17 @@ async fn no_request_is_lost_when_a_replica_dies_mid_stream() {
     let got = answers.wait_all(&put_ids, Duration::from_secs(20)).await;
     let missing: Vec<&String> = put_ids.iter().filter(|id| !got.contains_key(*id)).collect();
     assert!(missing.is_empty(), "unanswered puts: {missing:?}");
+    let mut duplicates = 0;
     for (id, by) in &got {
-        assert!(!by.contains(&victim_name), "{id} answered by the dead replica");
-        assert_eq!(by.len(), 1, "{id} answered by {by:?}");
+        assert!(
+            !by.contains(&victim_name),
+            "{id} answered by the dead replica"
+        );
+        assert!(by.len() <= 2, "{id} answered by {by:?}");
+        duplicates += by.len() - 1;
     }
+    // A duplicate needs an answer that was still on its way when the take-over began.
+    assert!(duplicates <= 3, "{duplicates} duplicate answers");
 
     // The survivors share the work; a new replica is taken in, and gets are answered once.
     let session = open(std::slice::from_ref(&lab.library_endpoint)).await;

@@ -21,7 +21,7 @@ use dmplab_proto::v1::{self, ExecutionStatus};
 use dmplab_robots::Kinematics;
 use dmplab_robots::nalgebra::Vector3;
 use dmplab_service::client::Client;
-use dmplab_service::task_model::ModelCache;
+use dmplab_service::task_model::{ModelCache, follow_changes};
 use dmplab_service::wire::{self, malformed};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -230,21 +230,15 @@ pub async fn serve_with(
     }
 
     // Library changes retire cached task models (used for re-generalization).
-    let changes = session
-        .declare_subscriber(keys::library_changed("*"))
-        .await
-        .map_err(z)?;
     {
         let shared = shared.clone();
-        tasks.push(tokio::spawn(async move {
-            while let Ok(sample) = changes.recv_async().await {
-                let bytes = sample.payload().to_bytes();
-                let format = wire::format_of(sample.encoding(), &bytes);
-                if let Ok(event) = decode::<v1::TaskChanged>(format, &bytes) {
-                    shared.models.invalidate(&event.task, event.version);
-                }
-            }
-        }));
+        tasks.push(
+            follow_changes(&session, move |event| {
+                shared.models.invalidate(&event.task, event.version)
+            })
+            .await
+            .map_err(z)?,
+        );
     }
 
     let token = session

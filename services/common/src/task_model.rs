@@ -121,3 +121,24 @@ impl ModelCache {
         }
     }
 }
+
+/// Calls `on_change` with every change event of the library (`dmplab/library/*/changed`), e.g.
+/// to retire cached task models; the returned task runs until aborted.
+pub async fn follow_changes(
+    session: &zenoh::Session,
+    on_change: impl Fn(v1::TaskChanged) + Send + 'static,
+) -> Result<tokio::task::JoinHandle<()>, zenoh::Error> {
+    let changes = session
+        .declare_subscriber(dmplab_proto::keys::library_changed("*"))
+        .await?;
+    Ok(tokio::spawn(async move {
+        while let Ok(sample) = changes.recv_async().await {
+            let bytes = sample.payload().to_bytes();
+            let format = crate::wire::format_of(sample.encoding(), &bytes);
+            match dmplab_proto::codec::decode::<v1::TaskChanged>(format, &bytes) {
+                Ok(event) => on_change(event),
+                Err(e) => tracing::warn!(error = %e, "undecodable change event"),
+            }
+        }
+    }))
+}

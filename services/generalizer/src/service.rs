@@ -11,12 +11,12 @@
 //! just after one starts) carries the same request id and the same policy. See
 //! docs/ARCHITECTURE.md ("Replicas").
 
-use dmplab_service::task_model::ModelCache;
-use dmplab_proto::codec::{Format, decode, encode};
+use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode};
 use dmplab_service::client::Client;
 use dmplab_service::convert::{self, PolicyContext};
+use dmplab_service::task_model::{ModelCache, follow_changes};
 use dmplab_service::wire::{self, decode_payload, error, malformed};
 use std::collections::{BTreeSet, HashMap, HashSet};
 use std::sync::{Arc, Mutex};
@@ -106,22 +106,15 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
         Err(e) => warn!(error = %e, "liveliness query failed; starting with a partial view"),
     }
 
-    let changes = session
-        .declare_subscriber(keys::library_changed("*"))
-        .await
-        .map_err(z)?;
     {
         let shared = shared.clone();
-        tasks.push(tokio::spawn(async move {
-            while let Ok(sample) = changes.recv_async().await {
-                let bytes = sample.payload().to_bytes();
-                let format = wire::format_of(sample.encoding(), &bytes);
-                match decode::<v1::TaskChanged>(format, &bytes) {
-                    Ok(event) => shared.cache.invalidate(&event.task, event.version),
-                    Err(e) => warn!(error = %e, "undecodable change event"),
-                }
-            }
-        }));
+        tasks.push(
+            follow_changes(&session, move |event| {
+                shared.cache.invalidate(&event.task, event.version)
+            })
+            .await
+            .map_err(z)?,
+        );
     }
 
     // Answers to put requests, whoever sent them: they settle the requests this replica left to
@@ -198,6 +191,10 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
                             reply
                         }
                     };
+                    if shared.session.is_closed() {
+                        // Stopping: whatever went wrong is ours; the client asks again elsewhere.
+                        return;
+                    }
                     if let Err(e) = query
                         .reply(query.key_expr().clone(), encode(format, &reply))
                         .encoding(wire::encoding(format))
@@ -294,6 +291,22 @@ struct View {
     last_prune: Option<Instant>,
 }
 
+impl View {
+    /// Forgets entries older than [`PENDING_TTL`] (at most once a second); returns now.
+    fn prune(&mut self) -> Instant {
+        let now = Instant::now();
+        if self
+            .last_prune
+            .is_none_or(|t| now - t > Duration::from_secs(1))
+        {
+            self.pending.retain(|_, p| now - p.at < PENDING_TTL);
+            self.answered.retain(|_, t| now - *t < PENDING_TTL);
+            self.last_prune = Some(now);
+        }
+        now
+    }
+}
+
 /// This replica's view of the others.
 struct Replicas {
     me: String,
@@ -323,7 +336,11 @@ impl Replicas {
         let mut v = self.lock();
         v.gone.remove(name);
         if v.live.insert(name.to_string()) {
-            debug!(replica = name, live = v.live.len(), "generalizer replica joined");
+            debug!(
+                replica = name,
+                live = v.live.len(),
+                "generalizer replica joined"
+            );
         }
     }
 
@@ -367,12 +384,7 @@ impl Replicas {
     /// Remembers a put request `winner` is to answer (unless its answer was already seen).
     fn defer(&self, key: String, winner: String, sample: Sample) {
         let mut v = self.lock();
-        let now = Instant::now();
-        if v.last_prune.is_none_or(|t| now - t > Duration::from_secs(1)) {
-            v.pending.retain(|_, p| now - p.at < PENDING_TTL);
-            v.answered.retain(|_, t| now - *t < PENDING_TTL);
-            v.last_prune = Some(now);
-        }
+        let now = v.prune();
         if !v.answered.contains_key(&key) {
             v.pending.insert(
                 key,
@@ -387,8 +399,9 @@ impl Replicas {
 
     fn answered(&self, key: &str) {
         let mut v = self.lock();
+        let now = v.prune();
         v.pending.remove(key);
-        v.answered.insert(key.to_string(), Instant::now());
+        v.answered.insert(key.to_string(), now);
     }
 
     /// The pending requests `dead` was to answer that now fall to this replica; the others are
@@ -416,6 +429,10 @@ impl Replicas {
     }
 }
 
+/// Libraries up to this many examples are generalized on the async worker that received the
+/// request (measured: ~20 us for the 45-example reaching library, ~60 us for 153 throws).
+const INLINE_MAX_EXAMPLES: usize = 256;
+
 fn failure(request_id: String, e: v1::Error) -> v1::GeneralizeReply {
     v1::GeneralizeReply {
         request_id,
@@ -431,7 +448,8 @@ impl Shared {
         let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
         let (format, decoded) =
             decode_payload::<v1::GeneralizeRequest>(sample.encoding(), Some(sample.payload()));
-        let id_ok = matches!(&decoded, Ok(r) if keys::check_id("request_id", &r.request_id).is_ok());
+        let id_ok =
+            matches!(&decoded, Ok(r) if keys::check_id("request_id", &r.request_id).is_ok());
         let route = match &decoded {
             Ok(r) if id_ok => route_key(&task, &r.request_id),
             _ => payload_route_key(&key, &sample.payload().to_bytes()),
@@ -552,7 +570,8 @@ impl Shared {
         let include_goal_model = !request.options.as_ref().is_some_and(|o| o.omit_goal_model);
         let instance = self.instance.clone();
         let task = task.to_string();
-        tokio::task::spawn_blocking(move || {
+        let inline = model.ids.len() <= INLINE_MAX_EXAMPLES;
+        let work = move || -> Result<v1::Policy, v1::Error> {
             let started = Instant::now();
             let generalized = model.generalize(&request.query, &options)?;
             let compute_time_us = started.elapsed().as_secs_f64() * 1e6;
@@ -574,8 +593,15 @@ impl Shared {
                     goal_model: include_goal_model.then(|| model.goal_model.clone()),
                 },
             ))
-        })
-        .await
-        .map_err(|e| error(ErrorCode::Internal, format!("query worker failed: {e}"), ""))?
+        };
+        // A query of a small library costs tens of microseconds: answering it on the async
+        // worker saves two thread hand-offs (a large share of the round trip on a busy host).
+        // Large libraries go to the blocking pool, so they never hold up other requests.
+        if inline {
+            return work();
+        }
+        tokio::task::spawn_blocking(work)
+            .await
+            .map_err(|e| error(ErrorCode::Internal, format!("query worker failed: {e}"), ""))?
     }
 }
