@@ -137,7 +137,11 @@ fn hull_distance(points: &[Vec<f64>], q: &[f64]) -> f64 {
         .collect();
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
     let m = shifted.len();
-    let scale = shifted.iter().map(|p| dot(p, p)).fold(0.0, f64::max).max(1e-300);
+    let scale = shifted
+        .iter()
+        .map(|p| dot(p, p))
+        .fold(0.0, f64::max)
+        .max(1e-300);
     let eps = 1e-12 * scale;
     let start = (0..m)
         .min_by(|&a, &b| dot(&shifted[a], &shifted[a]).total_cmp(&dot(&shifted[b], &shifted[b])))
@@ -244,7 +248,8 @@ fn affine_minimizer(points: &[Vec<f64>], corral: &[usize]) -> Option<Vec<f64>> {
     // Gaussian elimination with partial pivoting on the (k+1) x (k+1) system.
     let tiny = 1e-13 * scale.max(1.0);
     for col in 0..n {
-        let piv = (col..n).max_by(|&r, &s| a[r * n + col].abs().total_cmp(&a[s * n + col].abs()))?;
+        let piv =
+            (col..n).max_by(|&r, &s| a[r * n + col].abs().total_cmp(&a[s * n + col].abs()))?;
         if a[piv * n + col].abs() <= tiny {
             return None;
         }
