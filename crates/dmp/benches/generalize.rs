@@ -16,8 +16,10 @@ use std::f64::consts::PI;
 use std::sync::LazyLock;
 
 use divan::{AllocProfiler, Bencher, black_box};
-use dmp::normal::NormalEquations;
-use dmp::{Example, LibraryConfig, PeriodicTiming, QueryOptions, TaskLibrary, Trajectory};
+use dmp::normal::{BandMatrix, NormalEquations, add_weighted};
+use dmp::{
+    DiscreteBasis, Example, LibraryConfig, PeriodicTiming, QueryOptions, TaskLibrary, Trajectory,
+};
 
 #[global_allocator]
 static ALLOC: AllocProfiler = AllocProfiler::system();
@@ -194,54 +196,90 @@ mod discrete {
         });
     }
 
-    /// Statistics of the same shape as the library's (N = 30, targets y'', y', y per DOF and 1)
-    /// for the examples in the support of `QUERY`.
+    /// Statistics of the shape a discrete query sums, one per example in the support of
+    /// `QUERY`: rows of eq (6) (N = 30 windows of about ten functions) at 500 phases, so
+    /// `X^T X` has the library's bandwidth, with `targets` right-hand sides.
     fn support_stats(targets: usize) -> Vec<(NormalEquations, f64)> {
         let used = DISCRETE.kernel_weights(&QUERY, None).unwrap();
+        let basis = DiscreteBasis::new(N_DISCRETE, 2.0).unwrap();
+        let mut row = vec![0.0; N_DISCRETE];
         used.iter()
             .map(|&(k, w)| {
                 let mut ne = NormalEquations::new(N_DISCRETE, targets);
-                let row: Vec<f64> = (0..N_DISCRETE).map(|i| 1.0 + (i + k) as f64).collect();
-                let f: Vec<f64> = (0..targets).map(|m| m as f64).collect();
-                ne.add_row(&row, 0..N_DISCRETE, &f, 1.0);
-                ne.add_ridge(1.0);
+                for j in 0..SAMPLES {
+                    let x = (-2.0 * j as f64 / (SAMPLES - 1) as f64).exp();
+                    let active = basis.active_row(x, &mut row);
+                    let f: Vec<f64> = (0..targets)
+                        .map(|m| (0.01 * (j + k) as f64 + m as f64).sin())
+                        .collect();
+                    ne.add_row(&row, active, &f, 1.0);
+                }
                 (ne, w)
             })
             .collect()
     }
 
-    /// Replica of the accumulation a discrete query does: a fresh `NormalEquations` with
-    /// 3 D + 1 = 22 targets and one `add_scaled` per example in the support.
+    /// Replica of the Gram accumulation a discrete query does: the kernel-weighted sum of the
+    /// compact band `X_k^T X_k` of the 14 examples in the support (bandwidth 10), four per pass.
     #[divan::bench]
-    fn component_add_scaled_support_22_targets(bencher: Bencher) {
-        let stats = support_stats(3 * DOFS + 1);
-        bencher.bench(|| {
-            let mut ne = NormalEquations::new(N_DISCRETE, 3 * DOFS + 1);
-            for (s, w) in &stats {
-                ne.add_scaled(s, black_box(*w));
-            }
-            ne
-        });
-    }
-
-    /// The same accumulation of the Gram matrices alone (no right-hand sides).
-    #[divan::bench]
-    fn component_add_scaled_support_gram_only(bencher: Bencher) {
+    fn component_band_sum_support(bencher: Bencher) {
         let stats = support_stats(0);
+        let band = stats[0].0.band();
+        let bands: Vec<(BandMatrix, f64)> = stats
+            .iter()
+            .map(|(ne, w)| (ne.gram_band(band), *w))
+            .collect();
         bencher.bench(|| {
-            let mut ne = NormalEquations::new(N_DISCRETE, 0);
-            for (s, w) in &stats {
-                ne.add_scaled(s, black_box(*w));
-            }
-            ne
+            let mut sum = BandMatrix::zeros(N_DISCRETE, band);
+            let terms: Vec<(&BandMatrix, f64)> =
+                bands.iter().map(|(b, w)| (b, black_box(*w))).collect();
+            sum.add_weighted(&terms);
+            sum
         });
     }
 
-    /// Dense N = 30 solve with 7 right-hand sides (`NormalEquations::solve`: copy to faer,
-    /// Cholesky, two triangular solves, back to `Weights`).
+    /// Replica of the right-hand-side accumulation (own-goal targets precomputed per example):
+    /// `sum_k K_k X_k^T f_k`, N x 7 per example.
     #[divan::bench]
-    fn component_solve_n30_7_rhs(bencher: Bencher) {
+    fn component_rhs_sum_support(bencher: Bencher) {
+        let stats = support_stats(DOFS);
+        let rhs: Vec<(Vec<f64>, f64)> = stats
+            .iter()
+            .map(|(ne, w)| {
+                let rows: Vec<f64> = (0..N_DISCRETE)
+                    .flat_map(|i| ne.rhs_row(i).to_vec())
+                    .collect();
+                (rows, *w)
+            })
+            .collect();
+        bencher.bench(|| {
+            let mut sum = vec![0.0; N_DISCRETE * DOFS];
+            add_weighted(&mut sum, rhs.iter().map(|(r, w)| (&r[..], black_box(*w))));
+            sum
+        });
+    }
+
+    /// `NormalEquations::solve` of one example's statistics, N = 30, 7 right-hand sides: band
+    /// `U^T D U` factorisation of bandwidth 10 and two substitutions, as in a query (plus the
+    /// copy into band storage and the `Weights` output).
+    #[divan::bench]
+    fn component_band_solve_n30_7_rhs(bencher: Bencher) {
         let (ne, _) = support_stats(DOFS).swap_remove(0);
+        bencher.bench(|| black_box(&ne).solve("bench").unwrap());
+    }
+
+    /// The same solve with a full band (dense rows, bandwidth 29), what a periodic basis gives.
+    #[divan::bench]
+    fn component_dense_solve_n30_7_rhs(bencher: Bencher) {
+        let mut ne = NormalEquations::new(N_DISCRETE, DOFS);
+        for j in 0..2 * N_DISCRETE {
+            let row: Vec<f64> = (0..N_DISCRETE)
+                .map(|i| 1.0 / (1.0 + (i as f64 - 0.5 * j as f64).abs()))
+                .collect();
+            let f: Vec<f64> = (0..DOFS).map(|m| (j + m) as f64).collect();
+            ne.add_row(&row, 0..N_DISCRETE, &f, 1.0);
+        }
+        ne.add_ridge(1e-6);
         bencher.bench(|| black_box(&ne).solve("bench").unwrap());
     }
 

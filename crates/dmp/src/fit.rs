@@ -63,16 +63,21 @@ pub fn fit_discrete(traj: &Trajectory, n_basis: usize, gains: Gains) -> Result<D
     let mut ne = NormalEquations::new(n_basis, dofs);
     let mut row = vec![0.0; n_basis];
     let mut f = vec![0.0; dofs];
+    // The phase decreases along the demonstration, so the nearest basis centre of sample j is
+    // found by a step or two from that of sample j - 1 (`shifted_activations_near`).
+    let mut hint = 0;
     for j in 0..traj.len() {
         let x = phase.at(traj.times()[j] - t0, tau);
-        let active = basis.active_row(x, &mut row);
+        let active = discrete_row_near(&basis, x, &mut hint, &mut row);
         let (y, yd, ydd) = (traj.position(j), traj.velocity(j), traj.acceleration(j));
         for d in 0..dofs {
             f[d] = forcing_target(&gains, tau, goal[d], y[d], yd[d], ydd[d]);
         }
-        ne.add_row(&row, active.clone(), &f, 1.0);
-        row[active].fill(0.0);
+        // One basis row serves all DOFs: X^T F is accumulated for every DOF at once, and X^T X
+        // only over the window (the entries of `row` outside `active` are stale and unread).
+        ne.add_row(&row, active, &f, 1.0);
     }
+    // X^T X is banded (bandwidth = window - 1): a band Cholesky (`NormalEquations::solve`).
     let weights = ne.solve("the one-shot discrete fit (eq 5)")?;
     DiscreteDmp::new(gains, basis, weights, goal, tau, y0)
 }
@@ -115,6 +120,29 @@ pub fn fit_periodic(
     }
     let weights = ne.solve("the one-shot periodic fit (eq 5)")?;
     PeriodicDmp::new(gains, basis, weights, goal, omega, phi0)
+}
+
+/// The active window of row eq (6) at phase `x`, written into `out[range]`:
+/// [`DiscreteBasis::active_row`] (`out[i] = x Psi_i / sum_j Psi_j`, the same operations in the
+/// same order, so bit for bit the same values), with the nearest centre found from `hint`.
+#[inline]
+pub(crate) fn discrete_row_near(
+    basis: &DiscreteBasis,
+    x: f64,
+    hint: &mut usize,
+    out: &mut [f64],
+) -> std::ops::Range<usize> {
+    let active = basis.shifted_activations_near(x, hint, out);
+    let window = &mut out[active.clone()];
+    let mut sum = 0.0;
+    for v in window.iter() {
+        sum += *v;
+    }
+    let scale = x / sum;
+    for v in window {
+        *v *= scale;
+    }
+    active
 }
 
 fn check_samples(traj: &Trajectory, n_basis: usize) -> Result<()> {
@@ -236,6 +264,60 @@ mod tests {
             .map(|j| (out.position(j)[0] - y[j]).abs())
             .fold(0.0, f64::max);
         assert!(max < 1e-3, "max error {max}");
+    }
+
+    #[test]
+    fn hinted_row_is_active_row_bit_for_bit() {
+        let basis = DiscreteBasis::new(50, 2.0).unwrap();
+        let (mut a, mut b) = (vec![0.0; 50], vec![0.0; 50]);
+        let mut hint = 0;
+        for j in 0..1200 {
+            let x = (-2.0 * j as f64 / 999.0).exp();
+            let r = basis.active_row(x, &mut a);
+            assert_eq!(discrete_row_near(&basis, x, &mut hint, &mut b), r);
+            for i in r {
+                assert_eq!(a[i].to_bits(), b[i].to_bits());
+            }
+        }
+    }
+
+    /// The banded normal equations with a band Cholesky against an independent reference: the
+    /// full 1000 x 50 design of eq (6) solved by dense QR least squares (faer).
+    #[test]
+    fn fit_equals_dense_qr_least_squares() {
+        use faer::Mat;
+        use faer::linalg::solvers::SolveLstsq;
+        let (demo, ..) = seven_dof_demo(1000);
+        let gains = Gains::default();
+        let dmp = fit_discrete(&demo, 50, gains).unwrap();
+        let basis = DiscreteBasis::new(50, gains.alpha_x).unwrap();
+        let mut row = vec![0.0; 50];
+        let mut x = Mat::<f64>::zeros(1000, 50);
+        let mut f = Mat::<f64>::zeros(1000, 7);
+        let g = demo.position(999).to_vec();
+        for j in 0..1000 {
+            basis.row((-gains.alpha_x * demo.times()[j]).exp(), &mut row);
+            for i in 0..50 {
+                x[(j, i)] = row[i];
+            }
+            for d in 0..7 {
+                let (y, yd, ydd) = (demo.position(j), demo.velocity(j), demo.acceleration(j));
+                f[(j, d)] = forcing_target(&gains, 1.0, g[d], y[d], yd[d], ydd[d]);
+            }
+        }
+        let reference = x.qr().solve_lstsq(&f);
+        let scale = (0..7)
+            .flat_map(|d| dmp.weights().dof(d).to_vec())
+            .fold(0.0f64, |m, w| m.max(w.abs()));
+        let mut worst = 0.0f64;
+        for d in 0..7 {
+            for i in 0..50 {
+                let diff = (dmp.weights().dof(d)[i] - reference[(i, d)]).abs();
+                assert!(diff <= 1e-9 * scale, "dof {d} w{i}: {diff:e} of {scale:e}");
+                worst = worst.max(diff / scale);
+            }
+        }
+        eprintln!("fit_discrete vs dense QR least squares: max |dw| / max |w| = {worst:.1e}");
     }
 
     #[test]

@@ -18,7 +18,10 @@
 //!   can evaluate it itself from [`Gp::queries`], [`Gp::weights`], [`Gp::output_mean`] and
 //!   [`Gp::hyper`] with [`GpHyper::kernel`].
 //! * **Variance (on line, `O(M^2)`).** The covariance formula under eq (36), evaluated as
-//!   `k(q*, q*) - v^T v` with `v = L^{-1} k*` ([`Gp::predict`]).
+//!   `k(q*, q*) - v^T v` with `v = L^{-1} k*` ([`Gp::predict`]): one kernel vector per output
+//!   serves its mean and its variance, and the forward substitution runs on a packed copy of
+//!   `L` (columns below the diagonal, stored once at fit time). [`MultiGp::predict`] runs the
+//!   outputs' substitutions in lockstep, so that their independent dependency chains overlap.
 //!
 //! # Design decisions
 //!
@@ -77,7 +80,7 @@ impl GpHyper {
     /// Eq (37) as printed reads `sigma_f^2 sum_i exp(-1/2 (q_i - q'_i)^2 / l_i^2)`, with the sum
     /// outside the exponential. We read that as a typo: a sum of one-dimensional kernels is an
     /// additive kernel, which models the output as `f_1(q_1) + f_2(q_2) + ...` and cannot represent
-    /// any interaction between query coordinates, while the paper's reference [42] (Rasmussen &
+    /// any interaction between query coordinates, while the paper's reference \[42\] (Rasmussen &
     /// Williams, eq 5.1) and the phrase "infinite number of basis functions" describe the standard
     /// squared-exponential kernel with the sum inside the exponential.
     ///
@@ -231,7 +234,7 @@ pub struct Prediction {
 /// A Gaussian process for one scalar output (one `g_i`, or `tau`, or `Omega`).
 ///
 /// Holds the training queries, the Cholesky factor of `K(Q, Q) + sigma_n^2 I` and the weights `z`
-/// of eq (16). Memory is `O(M^2)` (the factor, needed for the variance).
+/// of eq (16). Memory is `O(M^2)` (the factor, packed, needed for the variance).
 #[derive(Clone)]
 pub struct Gp {
     dim: usize,
@@ -245,7 +248,12 @@ pub struct Gp {
     params: KernelParams,
     /// Diagonal jitter that was needed on top of `sigma_n^2` to factor the matrix (usually 0).
     jitter: f64,
-    llt: faer::linalg::solvers::Llt<f64>,
+    /// The lower Cholesky factor `L` of `K + sigma_n^2 I` (eq 35, plus jitter), packed by
+    /// columns: column j is `L[j..M, j]`, diagonal first, so the substitution `v = L^{-1} k*` of
+    /// the variance reads it front to back. Half the memory of the square factor.
+    l_cols: Vec<f64>,
+    /// `1 / L[j, j]`: the substitution multiplies by it.
+    l_inv_diag: Vec<f64>,
     lml: f64,
 }
 
@@ -311,6 +319,11 @@ impl Gp {
         let l = llt.L();
         let log_det_half: f64 = (0..n).map(|i| l[(i, i)].ln()).sum();
         let lml = -0.5 * fit - log_det_half - 0.5 * n as f64 * LN_2PI;
+        let mut l_cols = Vec::with_capacity(n * (n + 1) / 2);
+        for j in 0..n {
+            l_cols.extend((j..n).map(|i| l[(i, j)]));
+        }
+        let l_inv_diag = (0..n).map(|j| 1.0 / l[(j, j)]).collect();
         Ok(Gp {
             dim: data.dim,
             queries: data.flat.clone(),
@@ -319,7 +332,8 @@ impl Gp {
             hyper,
             params,
             jitter,
-            llt,
+            l_cols,
+            l_inv_diag,
             lml,
         })
     }
@@ -357,24 +371,35 @@ impl Gp {
     /// As [`Gp::predict_mean`].
     pub fn predict(&self, q: &[f64]) -> Result<Prediction> {
         self.check_query(q)?;
+        let mut kstar = vec![0.0; self.len()];
+        let mean = self.kernel_vector(q, &mut kstar);
+        let vtv = latent_vtv(&[self], &mut kstar)[0];
+        Ok(Prediction {
+            mean,
+            variance: (self.params.signal_var - vtv).max(0.0),
+        })
+    }
+
+    /// Writes `k* = k(q, Q)` into `kstar` (M entries) and returns the mean of eq (17).
+    ///
+    /// One kernel evaluation per training point serves the mean and the variance; the mean is
+    /// summed in the same order as the eq (17) path (`mean_unchecked`), so mean-only and full
+    /// predictions agree bit for bit (z can be large for nearly noise-free data, so rounding
+    /// order matters).
+    fn kernel_vector(&self, q: &[f64], kstar: &mut [f64]) -> f64 {
         let p = &self.params;
-        let n = self.len();
-        // One kernel evaluation per training point serves the mean and the variance; the mean
-        // is summed in the same order as the eq (17) path (`mean_unchecked`), so mean-only and
-        // full predictions agree bit for bit (z can be large for nearly noise-free data, so
-        // rounding order matters).
-        let mut kstar = Mat::<f64>::zeros(n, 1);
+        debug_assert_eq!(kstar.len(), self.len());
         let mut s = 0.0;
-        for (k, (qk, zk)) in self.queries.chunks_exact(self.dim).zip(&self.z).enumerate() {
+        for ((slot, qk), zk) in kstar
+            .iter_mut()
+            .zip(self.queries.chunks_exact(self.dim))
+            .zip(&self.z)
+        {
             let e = (-0.5 * scaled_sq_dist(q, qk, &p.inv_l2)).exp();
             s += e * zk;
-            kstar[(k, 0)] = p.signal_var * e;
+            *slot = p.signal_var * e;
         }
-        let mean = p.signal_var * s + self.mean;
-        self.llt.L().solve_lower_triangular_in_place(kstar.as_mut());
-        let vtv: f64 = kstar.col_as_slice(0).iter().map(|v| v * v).sum();
-        let variance = (p.signal_var - vtv).max(0.0);
-        Ok(Prediction { mean, variance })
+        p.signal_var * s + self.mean
     }
 
     /// Hyperparameters in original units (fitted by ML-II or given to [`Gp::with_hyper`]).
@@ -539,7 +564,35 @@ impl MultiGp {
     /// # Errors
     /// As [`Gp::predict`].
     pub fn predict(&self, q: &[f64]) -> Result<Vec<Prediction>> {
-        self.outputs.iter().map(|gp| gp.predict(q)).collect()
+        let Some(first) = self.outputs.first() else {
+            return Ok(Vec::new());
+        };
+        first.check_query(q)?;
+        let m = first.len();
+        if self.outputs.iter().any(|gp| gp.len() != m) {
+            // Outputs of `from_outputs` on different training sets: one at a time.
+            return self.outputs.iter().map(|gp| gp.predict(q)).collect();
+        }
+        // All outputs share the training queries: their kernel vectors side by side, then the
+        // substitutions in lockstep (`latent_vtv`).
+        let mut kstar = vec![0.0; self.outputs.len() * m];
+        let means: Vec<f64> = self
+            .outputs
+            .iter()
+            .zip(kstar.chunks_exact_mut(m))
+            .map(|(gp, k)| gp.kernel_vector(q, k))
+            .collect();
+        let gps: Vec<&Gp> = self.outputs.iter().collect();
+        let vtv = latent_vtv(&gps, &mut kstar);
+        Ok(self
+            .outputs
+            .iter()
+            .zip(means.into_iter().zip(vtv))
+            .map(|(gp, (mean, vtv))| Prediction {
+                mean,
+                variance: (gp.params.signal_var - vtv).max(0.0),
+            })
+            .collect())
     }
 
     /// Means of all outputs at `q` (eq 17) into `out`, without allocating.
@@ -557,6 +610,39 @@ impl MultiGp {
         }
         Ok(())
     }
+}
+
+/// `v^T v` with `v = L^{-1} k*` for each GP in `gps` (all with the same M), `kstar` holding
+/// their kernel vectors one after the other (`kstar[c * M..(c + 1) * M]` for GP c); the
+/// kernel vectors are overwritten with the `v`s. The latent variance is then
+/// `k(q, q) - v^T v` (the formula under eq 36).
+///
+/// Forward substitution by columns (Rasmussen & Williams Alg. 2.1, line 5): once `v_j` is
+/// known, column j of L removes it from the rows below, and the squares are summed in index
+/// order. Each substitution is a chain of M dependent steps, but the GPs' chains are
+/// independent: running them in lockstep, column j of every GP before column j + 1, gives the
+/// processor independent work to overlap (8 outputs for a 7-DOF arm: goals and tau).
+fn latent_vtv(gps: &[&Gp], kstar: &mut [f64]) -> Vec<f64> {
+    let m = gps.first().map_or(0, |gp| gp.len());
+    debug_assert!(gps.iter().all(|gp| gp.len() == m));
+    debug_assert_eq!(kstar.len(), gps.len() * m);
+    let mut vtv = vec![0.0; gps.len()];
+    // Per GP: the columns of L not yet used.
+    let mut cols: Vec<&[f64]> = gps.iter().map(|gp| &gp.l_cols[..]).collect();
+    for j in 0..m {
+        for (c, gp) in gps.iter().enumerate() {
+            let (col, rest) = cols[c].split_at(m - j);
+            cols[c] = rest;
+            let v = &mut kstar[c * m..(c + 1) * m];
+            let vj = v[j] * gp.l_inv_diag[j];
+            v[j] = vj;
+            vtv[c] += vj * vj;
+            for (r, l) in v[j + 1..].iter_mut().zip(&col[1..]) {
+                *r -= l * vj;
+            }
+        }
+    }
+    vtv
 }
 
 /// Validated training queries, flattened row-major.
@@ -1190,6 +1276,37 @@ mod tests {
                 pr.variance
             );
             assert!((gp.predict_mean(&p).unwrap() - mean).abs() < 1e-9);
+        }
+    }
+
+    /// The packed forward substitution of the variance (one GP, and several in lockstep)
+    /// against faer's triangular solve with the same factor.
+    #[test]
+    fn variance_equals_a_triangular_solve_with_the_factor() {
+        let (q, y0) = random_data(25, 5);
+        let y1: Vec<f64> = q.iter().map(|p| p[0] - 2.0 * p[1]).collect();
+        let m = MultiGp::fit(&q, &[&y0[..], &y1[..]], &GpFitOptions::default()).unwrap();
+        let data = QueryData::new(&q).unwrap();
+        for p in [[0.3, 0.4], [1.9, 0.9], [q[7][0], q[7][1]], [5.0, 5.0]] {
+            let all = m.predict(&p).unwrap();
+            for (gp, pr) in m.outputs().iter().zip(&all) {
+                let params = gp.hyper().params(2).unwrap();
+                let k = covariance(&data.flat, 2, &params);
+                let (llt, jitter) = factor_with_jitter(k, params.signal_var).unwrap();
+                assert_eq!(jitter, gp.jitter());
+                let mut v = Mat::from_fn(q.len(), 1, |i, _| {
+                    params.signal_var * (-0.5 * scaled_sq_dist(&p, &q[i], &params.inv_l2)).exp()
+                });
+                llt.L().solve_lower_triangular_in_place(v.as_mut());
+                let vtv: f64 = v.col_as_slice(0).iter().map(|x| x * x).sum();
+                let reference = (params.signal_var - vtv).max(0.0);
+                assert!(
+                    (pr.variance - reference).abs() <= 1e-12 * params.signal_var,
+                    "{} vs {reference}",
+                    pr.variance
+                );
+                assert_eq!(pr, &gp.predict(&p).unwrap());
+            }
         }
     }
 

@@ -17,6 +17,13 @@
 //! number of samples. [`TaskLibrary::reference_weights`] builds the rows from the raw samples
 //! instead; tests check that both agree to round-off.
 //!
+//! Two properties make the discrete query cheaper still, without changing the arithmetic
+//! beyond round-off: with the default own-goal targets `X_k^T f_k` does not depend on the query
+//! and is combined once per example at build time; and a row of eq (6) is a window of about
+//! ten consecutive basis functions, so every `X_k^T X_k`, their kernel-weighted sum and its
+//! Cholesky factor are band matrices (bandwidth = window - 1, [`crate::normal::BandMatrix`]):
+//! the query costs O(K N b + N b^2 + D N b) for bandwidth b.
+//!
 //! # Which tau and g go into the targets f_k
 //! Section II-B says f_k "can be computed as in (4) but using the generalized tau and g". Read
 //! literally ([`GoalReading::Literal`]) the generalized goal g* enters every f_k as the same
@@ -42,12 +49,12 @@
 use crate::basis::{DiscreteBasis, PeriodicBasis};
 use crate::dmp::{DiscreteDmp, PeriodicDmp, Weights};
 use crate::error::{Error, Result, check_finite};
-use crate::fit::{PeriodicShape, forcing_target};
+use crate::fit::{PeriodicShape, discrete_row_near, forcing_target};
 use crate::gains::Gains;
 use crate::gpr::{GpFitOptions, MultiGp};
 use crate::hull::QueryHull;
 use crate::lwr::{Metric, tricube};
-use crate::normal::{NormalEquations, solve_spd};
+use crate::normal::{BandMatrix, NormalEquations, solve_spd, weights_from_basis_major};
 use crate::phase::{DiscretePhase, wrap_angle};
 use crate::rls::Rls;
 use crate::trajectory::Trajectory;
@@ -241,6 +248,63 @@ struct ExampleStats {
     start: Vec<f64>,
     /// Targets: [y'' (D), y' (D), y (D), 1].
     normal: NormalEquations,
+    /// `X_k^T f_k` with the example's own goal and tau (the default [`GoalReading::OwnGoal`]),
+    /// basis-major `N x D`: the combination of the columns of `normal` by `add_targets_rhs`,
+    /// done once here because it does not depend on the query. A query then only adds `K_k`
+    /// times it (the same products as combining at query time, summed four examples at a
+    /// time: equal to round-off).
+    own_rhs: Vec<f64>,
+    /// `X_k^T X_k` in compact band storage with the library's common bandwidth
+    /// (`TaskLibrary::band`), so that the kernel-weighted sum of a query is one contiguous
+    /// loop per example.
+    gram: BandMatrix,
+}
+
+impl ExampleStats {
+    fn new(
+        tau: f64,
+        goal: Vec<f64>,
+        start: Vec<f64>,
+        normal: NormalEquations,
+        gains: &Gains,
+    ) -> Self {
+        let mut own_rhs = vec![0.0; normal.n() * goal.len()];
+        add_targets_rhs(&normal, gains, tau, &goal, 1.0, &mut own_rhs);
+        Self {
+            tau,
+            goal,
+            start,
+            gram: normal.gram_band(normal.band()),
+            normal,
+            own_rhs,
+        }
+    }
+}
+
+/// Adds `scale * X_k^T f_k` to `out` (basis-major `N x D`), where `f_k` are the targets of
+/// eq (4) for this example's samples built with `tau` and `goal`:
+/// `f = tau^2 y'' + alpha_z tau y' + alpha_z beta_z y - alpha_z beta_z g`, so
+/// `X_k^T f_k = tau^2 X_k^T y'' + alpha_z tau X_k^T y' + alpha_z beta_z X_k^T y
+/// - alpha_z beta_z g X_k^T 1` from the columns of the sufficient statistics `normal`.
+fn add_targets_rhs(
+    normal: &NormalEquations,
+    gains: &Gains,
+    tau: f64,
+    goal: &[f64],
+    scale: f64,
+    out: &mut [f64],
+) {
+    let d = goal.len();
+    let (az, bz) = (gains.alpha_z, gains.beta_z);
+    let (ca, cv, cp) = (tau * tau, az * tau, az * bz);
+    for (i, o) in out.chunks_exact_mut(d).enumerate() {
+        let r = normal.rhs_row(i);
+        let (acc, vel, pos, one) = (&r[..d], &r[d..2 * d], &r[2 * d..3 * d], r[3 * d]);
+        for dof in 0..d {
+            let c1 = -az * bz * goal[dof];
+            o[dof] += scale * (ca * acc[dof] + cv * vel[dof] + cp * pos[dof] + c1 * one);
+        }
+    }
 }
 
 /// The examples of one task, validated, with everything a query needs precomputed.
@@ -258,6 +322,9 @@ pub struct TaskLibrary {
     periodic_basis: Option<PeriodicBasis>,
     /// lambda^T for the periodic ridge term.
     periodic_ridge: f64,
+    /// Upper bandwidth of every example's `X_k^T X_k` (the largest; rows of eq 6 are windows
+    /// of about ten basis functions, those of eq 7 are full).
+    band: usize,
 }
 
 impl TaskLibrary {
@@ -323,7 +390,7 @@ impl TaskLibrary {
         let metric = Metric::new(&queries, config.bandwidth)?;
         let hull = QueryHull::new(&queries);
 
-        let (stats, discrete_basis, periodic_basis, periodic_ridge) = match config.kind {
+        let (mut stats, discrete_basis, periodic_basis, periodic_ridge) = match config.kind {
             LibraryKind::Discrete { n_basis } => {
                 let basis = DiscreteBasis::new(n_basis, config.gains.alpha_x)?;
                 let stats = examples
@@ -335,10 +402,20 @@ impl TaskLibrary {
             LibraryKind::Periodic { shape, forgetting } => {
                 check_forgetting(forgetting)?;
                 let basis = shape.basis()?;
-                let (stats, total) = periodic_stats(&basis, &examples, forgetting);
+                let (stats, total) = periodic_stats(&basis, &config.gains, &examples, forgetting);
                 (stats, None, Some(basis), forgetting.powf(total as f64))
             }
         };
+
+        // One band layout for all examples: the widest band.
+        let band = stats
+            .iter()
+            .map(|s: &ExampleStats| s.normal.band())
+            .max()
+            .unwrap_or(0);
+        for s in stats.iter_mut().filter(|s| s.gram.band() != band) {
+            s.gram = s.normal.gram_band(band);
+        }
 
         // GPR outputs: goals per DOF, then tau or Omega, then extras.
         let mut outputs: Vec<Vec<f64>> = (0..dofs)
@@ -367,6 +444,7 @@ impl TaskLibrary {
             discrete_basis,
             periodic_basis,
             periodic_ridge,
+            band,
         })
     }
 
@@ -412,9 +490,13 @@ impl TaskLibrary {
     /// nearest example when there is none.
     pub fn kernel_weights(&self, q: &[f64], bandwidth: Option<f64>) -> Result<Vec<(usize, f64)>> {
         self.check_query(q)?;
+        let scaled;
         let metric = match bandwidth {
-            Some(c) => self.metric.with_bandwidth(c)?,
-            None => self.metric.clone(),
+            Some(c) => {
+                scaled = self.metric.with_bandwidth(c)?;
+                &scaled
+            }
+            None => &self.metric,
         };
         let mut used = Vec::new();
         let mut nearest = (f64::INFINITY, 0);
@@ -531,18 +613,25 @@ impl TaskLibrary {
         match opts.local {
             LocalModel::Constant => {
                 let n = self.config.n_basis();
-                // Only the Gram matrices are summed here; the right-hand sides of the chosen
-                // goal reading are combined by `combined_rhs`.
-                let mut ne = NormalEquations::new(n, 0);
-                for &(k, kw) in used {
-                    ne.add_scaled_gram(&self.stats[k].normal, weight(kw));
-                }
-                ne.add_ridge(ridge);
-                let gram = Mat::from_fn(n, n, |i, j| ne.gram(i, j));
-                let rhs = self.combined_rhs(used, goal, tau, opts.goal, &weight, |_| 1.0);
-                let rhs = Mat::from_fn(n, self.dofs, |i, dof| rhs[dof * n + i]);
-                let w = solve_spd(&gram, &rhs, "the locally weighted regression (eq 12)")?;
-                weights_from_mat(&w, 0, n, self.dofs)
+                // Eq (12): `sum_k K_k X_k^T X_k` (the Gram matrices only; the right-hand sides
+                // of the chosen goal reading come from `combined_rhs`). Discrete Gram matrices
+                // are banded (rows of eq 6 are windows), and so is their kernel-weighted sum:
+                // contiguous sums of the compact bands (four examples per pass), then a band
+                // Cholesky.
+                let mut gram = BandMatrix::zeros(n, self.band);
+                let terms: Vec<(&BandMatrix, f64)> = used
+                    .iter()
+                    .map(|&(k, kw)| (&self.stats[k].gram, weight(kw)))
+                    .collect();
+                gram.add_weighted(&terms);
+                gram.add_ridge(ridge);
+                let mut rhs = self.combined_rhs(used, goal, tau, opts.goal, &weight, |_| 1.0);
+                gram.solve_in_place(
+                    &mut rhs,
+                    self.dofs,
+                    "the locally weighted regression (eq 12)",
+                )?;
+                weights_from_basis_major(&rhs, n, self.dofs)
             }
             LocalModel::Linear => {
                 self.solve_local_linear(q, used, goal, tau, opts.goal, &weight, ridge)
@@ -550,7 +639,7 @@ impl TaskLibrary {
         }
     }
 
-    /// `sum_k s(K_k) delta_k X_k^T f_k` per DOF (DOF-major, N per DOF), with f_k per `reading`.
+    /// `sum_k s(K_k) delta_k X_k^T f_k` per DOF (basis-major `N x D`), with f_k per `reading`.
     fn combined_rhs(
         &self,
         used: &[(usize, f64)],
@@ -560,32 +649,20 @@ impl TaskLibrary {
         weight: &dyn Fn(f64) -> f64,
         delta: impl Fn(usize) -> f64,
     ) -> Vec<f64> {
-        let n = self.config.n_basis();
-        let d = self.dofs;
-        let (az, bz) = (self.config.gains.alpha_z, self.config.gains.beta_z);
-        let mut rhs = vec![0.0; d * n];
-        for &(k, kw) in used {
-            let s = &self.stats[k];
-            let scale = weight(kw) * delta(k);
-            let tau_k = match reading {
-                GoalReading::OwnGoal => s.tau,
-                GoalReading::Literal => tau,
-            };
-            for dof in 0..d {
-                let g = match reading {
-                    GoalReading::OwnGoal => s.goal[dof],
-                    GoalReading::Literal => goal[dof],
-                };
-                let (ca, cv, cp, c1) = (tau_k * tau_k, az * tau_k, az * bz, -az * bz * g);
-                let (acc, vel, pos, one) = (
-                    s.normal.rhs(dof),
-                    s.normal.rhs(d + dof),
-                    s.normal.rhs(2 * d + dof),
-                    s.normal.rhs(3 * d),
-                );
-                let out = &mut rhs[dof * n..(dof + 1) * n];
-                for i in 0..n {
-                    out[i] += scale * (ca * acc[i] + cv * vel[i] + cp * pos[i] + c1 * one[i]);
+        let mut rhs = vec![0.0; self.config.n_basis() * self.dofs];
+        match reading {
+            GoalReading::OwnGoal => {
+                // The precomputed `X_k^T f_k` of each example, weighted and summed.
+                let terms = used
+                    .iter()
+                    .map(|&(k, kw)| (&self.stats[k].own_rhs[..], weight(kw) * delta(k)));
+                crate::normal::add_weighted(&mut rhs, terms);
+            }
+            GoalReading::Literal => {
+                for &(k, kw) in used {
+                    let scale = weight(kw) * delta(k);
+                    let s = &self.stats[k].normal;
+                    add_targets_rhs(s, &self.config.gains, tau, goal, scale, &mut rhs);
                 }
             }
         }
@@ -654,7 +731,7 @@ impl TaskLibrary {
             let part = self.combined_rhs(used, goal, tau, reading, weight, |k| delta(k, b));
             for dof in 0..self.dofs {
                 for i in 0..n {
-                    rhs[(b * n + i, dof)] = part[dof * n + i];
+                    rhs[(b * n + i, dof)] = part[i * self.dofs + dof];
                 }
             }
         }
@@ -835,18 +912,20 @@ fn discrete_stats(basis: &DiscreteBasis, gains: &Gains, traj: &Trajectory) -> Ex
     let mut normal = NormalEquations::new(n, 3 * d + 1);
     let mut row = vec![0.0; n];
     let mut targets = vec![0.0; 3 * d + 1];
+    let mut hint = 0;
     for j in 0..traj.len() {
-        let active = basis.active_row(phase.at(traj.times()[j] - t0, tau), &mut row);
+        let x = phase.at(traj.times()[j] - t0, tau);
+        let active = discrete_row_near(basis, x, &mut hint, &mut row);
         sample_targets(traj, j, &mut targets);
-        normal.add_row(&row, active.clone(), &targets, 1.0);
-        row[active].fill(0.0);
+        normal.add_row(&row, active, &targets, 1.0);
     }
-    ExampleStats {
+    ExampleStats::new(
         tau,
-        goal: traj.position(traj.len() - 1).to_vec(),
-        start: traj.position(0).to_vec(),
+        traj.position(traj.len() - 1).to_vec(),
+        traj.position(0).to_vec(),
         normal,
-    }
+        gains,
+    )
 }
 
 /// The order in which Fig. 1 visits the samples: repeatedly the example whose next sample has
@@ -872,23 +951,16 @@ fn merged_order(examples: &[Example]) -> Vec<(usize, usize)> {
 /// Per-example statistics weighted by `lambda^(T - s)` for the merged position s (1-based).
 fn periodic_stats(
     basis: &PeriodicBasis,
+    gains: &Gains,
     examples: &[Example],
     lambda: f64,
 ) -> (Vec<ExampleStats>, usize) {
     let n = basis.len();
     let order = merged_order(examples);
     let total = order.len();
-    let mut stats: Vec<ExampleStats> = examples
+    let mut normals: Vec<NormalEquations> = examples
         .iter()
-        .map(|e| {
-            let d = e.trajectory.dofs();
-            ExampleStats {
-                tau: 1.0 / e.periodic.expect("validated").omega,
-                goal: e.trajectory.mean_position(),
-                start: e.trajectory.position(0).to_vec(),
-                normal: NormalEquations::new(n, 3 * d + 1),
-            }
-        })
+        .map(|e| NormalEquations::new(n, 3 * e.trajectory.dofs() + 1))
         .collect();
     let mut row = vec![0.0; n];
     let d = examples[0].trajectory.dofs();
@@ -902,8 +974,21 @@ fn periodic_stats(
         );
         sample_targets(&ex.trajectory, j, &mut targets);
         let weight = lambda.powf((total - 1 - s) as f64);
-        stats[k].normal.add_row(&row, 0..n, &targets, weight);
+        normals[k].add_row(&row, 0..n, &targets, weight);
     }
+    let stats = examples
+        .iter()
+        .zip(normals)
+        .map(|(e, normal)| {
+            ExampleStats::new(
+                1.0 / e.periodic.expect("validated").omega,
+                e.trajectory.mean_position(),
+                e.trajectory.position(0).to_vec(),
+                normal,
+                gains,
+            )
+        })
+        .collect();
     (stats, total)
 }
 

@@ -74,6 +74,50 @@ fn sufficient_statistics_equal_the_naive_regression() {
     }
 }
 
+/// The fast path relies on band structure: discrete statistics are banded (rows of eq 6 are
+/// windows), periodic ones full. The own-goal right-hand sides precomputed at build time are
+/// those the statistics give (bit for bit), and their kernel-weighted sum (four at a time)
+/// equals the sum term by term to round-off.
+#[test]
+fn statistics_are_banded_and_own_goal_rhs_is_precomputed_exactly() {
+    let lib = reach_library(LibraryConfig::discrete(30));
+    assert!(lib.band > 0 && lib.band < 15, "band {}", lib.band);
+    for s in &lib.stats {
+        assert_eq!(s.gram.band(), lib.band);
+        for i in 0..30 {
+            for j in 0..30 {
+                assert_eq!(s.gram.get(i, j), s.normal.gram(i, j));
+            }
+        }
+        let mut own = vec![0.0; 30 * 2];
+        add_targets_rhs(&s.normal, &lib.config.gains, s.tau, &s.goal, 1.0, &mut own);
+        assert_eq!(own, s.own_rhs);
+    }
+    let used: Vec<(usize, f64)> = (0..lib.len()).map(|k| (k, 0.1 + 0.1 * k as f64)).collect();
+    let fast = lib.combined_rhs(&used, &[0.0; 2], 0.0, GoalReading::OwnGoal, &|k| k, |_| 1.0);
+    let mut sequential = vec![0.0; 30 * 2];
+    for &(k, kw) in &used {
+        let s = &lib.stats[k];
+        add_targets_rhs(
+            &s.normal,
+            &lib.config.gains,
+            s.tau,
+            &s.goal,
+            kw,
+            &mut sequential,
+        );
+    }
+    let scale = sequential.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (a, b) in fast.iter().zip(&sequential) {
+        assert!((a - b).abs() <= 1e-14 * scale, "{a} vs {b}");
+    }
+    let examples: Vec<Example> = (0..3)
+        .map(|k| figure8_example(0.1 + 0.05 * k as f64))
+        .collect();
+    let periodic = TaskLibrary::new(examples, LibraryConfig::periodic(25, 0.999)).unwrap();
+    assert_eq!(periodic.band, 24);
+}
+
 #[test]
 fn time_scaled_copies_generalize_to_the_same_shape() {
     // Every example follows the same path in its own normalised time, at its own speed.
