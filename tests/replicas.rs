@@ -15,40 +15,15 @@ use dmplab_service::convert::example_to_wire;
 use dmplab_service::session::loopback_peer;
 use std::collections::HashMap;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU16, Ordering};
 use std::time::Duration;
 use zenoh::Session;
 
-static NEXT_PORT: AtomicU16 = AtomicU16::new(0);
-
-/// A loopback port unique to this test process, below the kernel's ephemeral range (32768 and
-/// up), so no outgoing connection of another session can be holding it.
-fn port() -> u16 {
-    let base = 10000 + (std::process::id() % 300) as u16 * 64;
-    let n = NEXT_PORT.fetch_add(1, Ordering::SeqCst);
-    assert!(n < 64, "tests/replicas.rs uses at most 64 ports");
-    base + n
-}
-
-fn endpoint(port: u16) -> String {
-    format!("tcp/127.0.0.1:{port}")
-}
+mod common;
+use common::{endpoint, port, tempdir};
 
 /// A peer session listening on a port of its own (peers do not route for each other).
 async fn open(connect: &[String]) -> Session {
-    zenoh::open(loopback_peer(&[endpoint(port())], connect).unwrap())
-        .await
-        .unwrap()
-}
-
-fn tempdir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "dmplab-test-{name}-{}-{}",
-        std::process::id(),
-        port()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::open(&[], connect).await
 }
 
 /// Waits until `count` liveliness tokens of `service` are visible from `session`.

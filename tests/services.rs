@@ -15,7 +15,7 @@ use std::time::Duration;
 use zenoh::Session;
 
 mod common;
-use common::{endpoint, open, port, wait_alive};
+use common::{endpoint, open, port, tempdir, wait_alive};
 
 /// Library and generalizer on their own sessions; returns (client session, data dir, handles).
 struct Lab {
@@ -50,16 +50,6 @@ async fn lab(dir: Option<std::path::PathBuf>) -> Lab {
         dir,
         library_endpoint: lib_ep,
     }
-}
-
-fn tempdir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "dmplab-test-{name}-{}-{}",
-        std::process::id(),
-        port()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    d
 }
 
 fn reaching_examples() -> Vec<Example> {

@@ -27,6 +27,17 @@ pub fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
 }
 
+/// A fresh temporary directory for `name`, unique to this process and call.
+pub fn tempdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "dmplab-test-{name}-{}-{}",
+        std::process::id(),
+        port()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
 /// A peer session listening on `listen` (a fresh port when empty) and connecting to `connect`.
 pub async fn open(listen: &[String], connect: &[String]) -> Session {
     let listen = if listen.is_empty() {
