@@ -1,16 +1,26 @@
 #![allow(unsafe_code)] // a counting allocator is the only way to observe allocations
 //! The control-loop API must not allocate per servo tick. A counting global allocator checks it.
+//! It counts per thread, so the test harness's own threads (e.g. its slow-test notices on a busy
+//! machine) do not count against the stepper.
 
 use dmp::{DiscreteBasis, DiscreteDmp, Gains, Integrator, StartState, Stepper, Weights};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Const-initialized, no destructor: accessing it never allocates.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -37,14 +47,14 @@ fn stepping_and_goal_updates_do_not_allocate() {
         )
         .unwrap();
         let goal = [0.5; 7];
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         for k in 0..2000u32 {
             if k.is_multiple_of(10) {
                 s.set_goal(&goal).unwrap();
             }
             s.step();
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = allocations();
         assert_eq!(after - before, 0, "{integrator:?} allocated");
         assert!(s.position().iter().all(|v| v.is_finite()));
     }
