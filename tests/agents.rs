@@ -111,6 +111,21 @@ async fn seed(
     lab.api().store(&batch).await.unwrap();
 }
 
+/// Seeds the HOAP reaching library from simulated teaching; returns its examples.
+async fn seed_hoap(lab: &Lab) -> Vec<Example> {
+    let examples = teach::hoap_reaching().unwrap();
+    seed(
+        lab,
+        "hoap-reach",
+        MovementKind::Discrete,
+        joint_names(&models::Hoap3Reach::new()),
+        vec![],
+        &examples,
+    )
+    .await;
+    examples
+}
+
 /// Midpoints between each of the first `count` example queries and its nearest neighbour.
 fn in_between(examples: &[Example], count: usize) -> Vec<Vec<f64>> {
     let d2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>();
@@ -167,17 +182,7 @@ fn status(r: &v1::ExecutionReport) -> ExecutionStatus {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn executed_policy_ends_where_its_rollout_ends_and_reaches_the_target() {
     let lab = lab("rollout").await;
-    let examples = teach::hoap_reaching().unwrap();
-    let kin = models::Hoap3Reach::new();
-    seed(
-        &lab,
-        "hoap-reach",
-        MovementKind::Discrete,
-        joint_names(&kin),
-        vec![],
-        &examples,
-    )
-    .await;
+    let examples = seed_hoap(&lab).await;
     for (k, q) in in_between(&examples, 2).iter().enumerate() {
         let id = format!("rollout-{k}");
         let policy = request(&lab, "hoap-reach", q, &id, "hoap").await;
@@ -214,16 +219,7 @@ async fn executed_policy_ends_where_its_rollout_ends_and_reaches_the_target() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn bad_policies_are_rejected_with_their_reason() {
     let lab = lab("reject").await;
-    let examples = teach::hoap_reaching().unwrap();
-    seed(
-        &lab,
-        "hoap-reach",
-        MovementKind::Discrete,
-        joint_names(&models::Hoap3Reach::new()),
-        vec![],
-        &examples,
-    )
-    .await;
+    let examples = seed_hoap(&lab).await;
     let q = &in_between(&examples, 1)[0];
     let good = request(&lab, "hoap-reach", q, "probe", "").await;
 
@@ -286,16 +282,7 @@ async fn bad_policies_are_rejected_with_their_reason() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_new_trajectory_preempts_and_starts_from_the_current_state() {
     let lab = lab("preempt").await;
-    let examples = teach::hoap_reaching().unwrap();
-    seed(
-        &lab,
-        "hoap-reach",
-        MovementKind::Discrete,
-        joint_names(&models::Hoap3Reach::new()),
-        vec![],
-        &examples,
-    )
-    .await;
+    let examples = seed_hoap(&lab).await;
     let targets = in_between(&examples, 2);
     let feedback = lab
         .client

@@ -430,7 +430,8 @@ impl Replicas {
 }
 
 /// Libraries up to this many examples are generalized on the async worker that received the
-/// request (measured: ~20 us for the 45-example reaching library, ~60 us for 153 throws).
+/// request: their queries cost tens of microseconds (`compute_time_us` of every policy; about
+/// 20 us for the 45-example reaching library in `cargo bench --bench query_latency`).
 const INLINE_MAX_EXAMPLES: usize = 256;
 
 fn failure(request_id: String, e: v1::Error) -> v1::GeneralizeReply {
