@@ -4,7 +4,6 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 mod client;
-mod demo;
 mod repro;
 mod robots_demo;
 mod rollout;
@@ -25,9 +24,6 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Fit a DMP to a 7-DOF minimum-jerk demonstration, roll it out with every integrator and
-    /// report the reproduction error and timings.
-    Demo,
     /// Integrate a policy (e.g. saved with `dmplab query --json`) and print its rollout.
     Rollout(rollout::RolloutArgs),
     /// Reproduce a simulated study of Section III: its table with the paper's numbers beside
@@ -58,7 +54,6 @@ enum Command {
 fn main() -> Result<()> {
     let command = Cli::parse().command;
     match command {
-        Command::Demo => demo::run(),
         Command::Repro(args) => repro::run(args),
         Command::Rollout(args) => rollout::run(args),
         networked => {
@@ -77,7 +72,7 @@ fn main() -> Result<()> {
                         Command::Import(a) => client::import(a).await,
                         Command::Tasks(a) => client::tasks(a).await,
                         Command::Query(a) => client::query(a).await,
-                        Command::Demo | Command::Repro(_) | Command::Rollout(_) => {
+                        Command::Repro(_) | Command::Rollout(_) => {
                             unreachable!("handled above")
                         }
                     }

@@ -9,7 +9,7 @@ use std::sync::Mutex;
 
 #[derive(Args)]
 pub struct ReproArgs {
-    /// reaching | single-dmp | throwing | bandwidth | periodic | all
+    /// reaching | single-dmp | throwing | bandwidth | periodic | one-shot | all
     experiment: String,
     /// Print one JSON object on stdout instead of the tables.
     #[arg(long)]
@@ -70,8 +70,9 @@ pub fn run(args: ReproArgs) -> Result<()> {
         match Experiment::from_name(&args.experiment) {
             Some(e) => vec![e],
             None => bail!(
-                "unknown experiment {:?}: reaching, single-dmp, throwing, bandwidth, periodic or all",
-                args.experiment
+                "unknown experiment {:?}: {} or all",
+                args.experiment,
+                Experiment::ALL.map(Experiment::name).join(", ")
             ),
         }
     };

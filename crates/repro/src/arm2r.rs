@@ -27,6 +27,16 @@ pub struct JointState {
     pub qdd: [f64; 2],
 }
 
+/// Position, velocity and acceleration of the hand in the plane at one instant: the
+/// Cartesian movements of the studies (minimum-jerk reaches, figure-8s) before
+/// [`Arm2R::to_joint`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cartesian {
+    pub p: [f64; 2],
+    pub v: [f64; 2],
+    pub a: [f64; 2],
+}
+
 /// A planar 2R arm with link lengths `l1`, `l2` and its base at `base`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arm2R {

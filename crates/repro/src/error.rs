@@ -6,6 +6,9 @@ pub enum ReproError {
     /// The math crate refused an input (a bug in the set-up, or a failed generalization).
     #[error(transparent)]
     Dmp(#[from] dmp::Error),
+    /// The robots crate refused a throw (a bug in the set-up: a non-positive duration).
+    #[error(transparent)]
+    Robots(#[from] dmplab_robots::Error),
     /// A Cartesian point outside the arm's reach.
     #[error("the point ({:.4}, {:.4}) m is out of the arm's reach", p[0], p[1])]
     Unreachable { p: [f64; 2] },

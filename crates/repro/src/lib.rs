@@ -1,25 +1,34 @@
-//! `dmplab repro`: the simulated studies of Ude, Gams, Asfour and Morimoto (2010), Section III.
+//! `dmplab repro`: the simulated studies of Ude, Gams, Asfour and Morimoto (2010), Section III,
+//! and one-shot learning (Section II-A).
+//!
+//! - [`experiments`]: one module per experiment; each computes its [`Report`] and the data of
+//!   its figures. Also re-exported at the crate root under their names
+//!   (`dmplab_repro::reaching`, ...), where the set-ups are used by the services' tests, the
+//!   benchmarks and `dmplab seed`.
+//! - [`figures`]: draws the figures from that data (the only writer of files).
+//! - [`validation`]: validation-set selection of the bandwidth c and the query options at c.
+//! - [`arm2r`], [`grid`], [`eval`]: the 2R arm, query grids, evaluation machinery.
+//! - [`paper`]: the paper's published numbers; [`report`]: the `--json` contract;
+//!   [`render`]: the text tables.
+//!
+//! The ball's flight (eq 20) and the throwing movement come from `dmplab_robots`
+//! ([`dmplab_robots::ballistics`], [`dmplab_robots::throw`]), quintics and minimum jerk from
+//! `dmp`: one copy of each formula in the workspace.
 
 pub mod arm2r;
-pub mod ballistics;
-pub mod bandwidth;
 pub mod error;
 pub mod eval;
+pub mod experiments;
 pub mod figures;
 pub mod grid;
-pub mod minjerk;
 pub mod paper;
-pub mod periodic;
-pub mod quintic;
-pub mod reaching;
 pub mod render;
 pub mod report;
-pub mod select;
-pub mod single_dmp;
-pub mod throwing;
+pub mod validation;
 
 pub use error::{ReproError, Result};
 pub use eval::{Progress, Silent};
+pub use experiments::{bandwidth, one_shot, periodic, reaching, single_dmp, throwing};
 pub use report::{Area, Cell, CellFilter, Method, Report};
 
 use std::path::PathBuf;
@@ -39,14 +48,21 @@ pub struct Settings {
     /// Evaluation threads.
     pub threads: usize,
     /// Candidate bandwidths for the validation-set choice of c, instead of
-    /// [`select::candidates`]; for quick, reduced runs.
+    /// [`validation::candidates`]; for quick, reduced runs.
     pub candidates: Option<Vec<f64>>,
 }
 
 impl Settings {
     /// The candidate bandwidths in force.
     pub fn candidates(&self) -> Vec<f64> {
-        self.candidates.clone().unwrap_or_else(select::candidates)
+        self.candidates
+            .clone()
+            .unwrap_or_else(validation::candidates)
+    }
+
+    /// Whether figures are drawn (the experiments then compute their data).
+    pub fn figures(&self) -> bool {
+        self.out_dir.is_some()
     }
 }
 
@@ -71,15 +87,18 @@ pub enum Experiment {
     Throwing,
     Bandwidth,
     Periodic,
+    OneShot,
 }
 
 impl Experiment {
-    pub const ALL: [Experiment; 5] = [
+    /// Every experiment, in the order of `dmplab repro all`.
+    pub const ALL: [Experiment; 6] = [
         Experiment::Reaching,
         Experiment::SingleDmp,
         Experiment::Throwing,
         Experiment::Bandwidth,
         Experiment::Periodic,
+        Experiment::OneShot,
     ];
 
     pub fn name(self) -> &'static str {
@@ -89,6 +108,7 @@ impl Experiment {
             Experiment::Throwing => "throwing",
             Experiment::Bandwidth => "bandwidth",
             Experiment::Periodic => "periodic",
+            Experiment::OneShot => "one-shot",
         }
     }
 
@@ -96,15 +116,23 @@ impl Experiment {
         Self::ALL.into_iter().find(|e| e.name() == name)
     }
 
-    /// Runs the experiment.
+    /// Runs the experiment and draws its figures into [`Settings::out_dir`], if set.
     pub fn run(self, settings: &Settings, progress: &dyn Progress) -> Result<Report> {
-        match self {
+        let outcome = match self {
             Experiment::Reaching => reaching::run(settings, progress),
             Experiment::SingleDmp => single_dmp::run(settings, progress),
             Experiment::Throwing => throwing::run(settings, progress),
             Experiment::Bandwidth => bandwidth::run(settings, progress),
             Experiment::Periodic => periodic::run(settings, progress),
+            Experiment::OneShot => one_shot::run(settings, progress),
+        }?;
+        let mut report = outcome.report;
+        if let Some(dir) = &settings.out_dir {
+            for figure in &outcome.figures {
+                report.figures.push(figure.draw(dir)?);
+            }
         }
+        Ok(report)
     }
 }
 

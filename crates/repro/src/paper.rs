@@ -4,11 +4,23 @@
 //! outside its own tree at run time. Units as in the paper: joint errors in degrees, Cartesian
 //! and throwing errors in centimetres.
 
+use crate::report::Area;
+
 /// A value for the full training area and one for the inner area (Fig. 3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FullInner {
     pub full: f64,
     pub inner: f64,
+}
+
+impl FullInner {
+    /// The value for `area`.
+    pub fn get(self, area: Area) -> f64 {
+        match area {
+            Area::Full => self.full,
+            Area::Inner => self.inner,
+        }
+    }
 }
 
 /// The layout of Tables I and II: joint error along the trajectory (eqs 18-19, deg) and final

@@ -47,6 +47,7 @@ pub fn human(report: &Report) -> String {
         "throwing",
         "bandwidth",
         "periodic",
+        "one-shot",
     ] {
         if cells_of(report, exp).next().is_none() {
             continue;
@@ -56,7 +57,8 @@ pub fn human(report: &Report) -> String {
             "single-dmp" => single_dmp(&mut out, report),
             "throwing" => throwing(&mut out, report),
             "bandwidth" => bandwidth(&mut out, report),
-            _ => periodic(&mut out, report),
+            "periodic" => periodic(&mut out, report),
+            _ => one_shot(&mut out, report),
         }
     }
     if !report.notes.is_empty() {
@@ -287,6 +289,37 @@ fn periodic(out: &mut String, report: &Report) {
             }
             let _ = writeln!(out);
         }
+    }
+    let _ = writeln!(out);
+}
+
+fn one_shot(out: &mut String, report: &Report) {
+    let _ = writeln!(
+        out,
+        "ONE-SHOT  A DMP fitted to one 7-DOF minimum-jerk demonstration and rolled out with every integrator (rad)"
+    );
+    let metrics = [
+        ("mean error", "reproduction_avg_rad"),
+        ("max error", "reproduction_max_rad"),
+        ("|y(tau) - g|", "goal_error_rad"),
+    ];
+    let _ = write!(out, "{:<8}", "method");
+    for (label, _) in metrics {
+        let _ = write!(out, "{label:>15}");
+    }
+    let _ = writeln!(out);
+    for m in [Method::Euler, Method::Rk4, Method::Abm] {
+        let _ = write!(out, "{:<8}", m.name());
+        for (_, metric) in metrics {
+            let f = CellFilter {
+                experiment: Some("one-shot".into()),
+                integrator: Some(m),
+                ..CellFilter::default()
+            };
+            let v = find(report, metric, f).map_or(f64::NAN, |c| c.measured);
+            let _ = write!(out, "{:>15}", format!("{v:.3e}"));
+        }
+        let _ = writeln!(out);
     }
     let _ = writeln!(out);
 }

@@ -27,12 +27,14 @@ impl Area {
     }
 }
 
-/// The integrators compared in Table III.
+/// The integrators of the reproduction: Table III compares ABM and Euler, the one-shot study
+/// all three.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     Abm,
     Euler,
+    Rk4,
 }
 
 impl Method {
@@ -40,6 +42,7 @@ impl Method {
         match self {
             Method::Abm => dmp::Integrator::Abm4,
             Method::Euler => dmp::Integrator::Euler,
+            Method::Rk4 => dmp::Integrator::Rk4,
         }
     }
 
@@ -47,6 +50,7 @@ impl Method {
         match self {
             Method::Abm => "abm",
             Method::Euler => "euler",
+            Method::Rk4 => "rk4",
         }
     }
 }

@@ -1,6 +1,5 @@
-//! The simulated robots, re-authored from published numbers. Every model is a
-//! [`Chain`](crate::kinematics::Chain) (data) sharing one forward-kinematics and Jacobian
-//! implementation.
+//! The simulated robots, re-authored from published numbers, and their fixed postures. Every
+//! model is a [`Chain`] (data) sharing one forward-kinematics and Jacobian implementation.
 //!
 //! Frames: every base frame has x forward, y to the robot's left, z up. Angles are in rad, rad/s
 //! (limits below are quoted in degrees for readability).
@@ -10,6 +9,19 @@ use crate::kinematics::{
 };
 use nalgebra::{Isometry3, Matrix3xX, UnitQuaternion, Vector3};
 use std::f64::consts::FRAC_PI_2;
+
+/// `Default` of a model: the model itself (`new()`); every model has one set of numbers.
+macro_rules! default_is_new {
+    ($($model:ty),*) => {
+        $(impl Default for $model {
+            fn default() -> Self {
+                Self::new()
+            }
+        })*
+    };
+}
+
+default_is_new!(Pa10, ThrowingChain, Hoap3Arm, Hoap3Reach, CbiArm, CbiHead);
 
 /// Mitsubishi PA-10-like 7-DOF arm ("arm"), the throwing robot of Section III-E.
 ///
@@ -98,12 +110,6 @@ impl Pa10 {
     }
 }
 
-impl Default for Pa10 {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 delegate_kinematics!(Pa10);
 
 /// The planar throwing subchain of the PA-10 (Section III-E: "three of the total seven degrees
@@ -120,7 +126,7 @@ impl ThrowingChain {
 
     pub fn new() -> Self {
         let pa10 = Pa10::new();
-        let home = crate::teach::THROW_WIND_UP.to_vec();
+        let home = THROW_WIND_UP.to_vec();
         Self {
             chain: SubChain::new(pa10.chain, Self::ACTIVE.to_vec(), vec![0.0; 7], home),
         }
@@ -142,13 +148,12 @@ impl ThrowingChain {
     }
 }
 
-impl Default for ThrowingChain {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 delegate_kinematics!(ThrowingChain);
+
+/// Wind-up posture `[S2, E1, W1]` of every throw of the PA-10 (rad): leaning back, elbow
+/// cocked. The start of every taught throw ([`crate::teach::throw`]) and the throwing chain's
+/// home.
+pub const THROW_WIND_UP: [f64; 3] = [-0.58, -1.29, -0.19];
 
 /// Fujitsu HOAP-3-like right arm ("hoap"), the reaching robot of Section III-B.
 ///
@@ -177,39 +182,18 @@ impl Hoap3Arm {
     pub const FOREARM: f64 = 0.133;
 
     pub fn new() -> Self {
-        let v = 360.0;
-        let joints = vec![
-            Joint::revolute(
-                "SFE",
-                [0.0, -Self::SHOULDER_OFFSET, 0.0],
-                -Vector3::y(),
-                JointLimit::deg(-90.0, 140.0, v),
-            ),
-            Joint::revolute(
-                "SAA",
-                [0.0; 3],
-                Vector3::x(),
-                JointLimit::deg(-90.0, 0.0, v),
-            ),
-            Joint::revolute(
-                "SHR",
-                [0.0; 3],
-                Vector3::z(),
-                JointLimit::deg(-90.0, 90.0, v),
-            ),
-            Joint::revolute(
-                "EB",
-                [0.0, 0.0, -Self::UPPER_ARM],
-                Vector3::y(),
-                JointLimit::deg(-115.0, 0.0, v),
-            ),
-            Joint::revolute(
-                "WR",
-                [0.0, 0.0, -Self::FOREARM],
-                Vector3::z(),
-                JointLimit::deg(-60.0, 60.0, v),
-            ),
-        ];
+        let joints = human_arm_joints(
+            [Self::SHOULDER_OFFSET, Self::UPPER_ARM, Self::FOREARM],
+            "SHR",
+            [
+                [-90.0, 140.0],
+                [-90.0, 0.0],
+                [-90.0, 90.0],
+                [-115.0, 0.0],
+                [-60.0, 60.0],
+            ],
+            360.0,
+        );
         let mut home = HOAP_START.to_vec();
         home.push(0.0);
         Self {
@@ -230,12 +214,6 @@ impl Hoap3Arm {
 
 /// HOAP-3's reaching start posture P0 (SFE, SAA, SHR, EB), rad.
 pub const HOAP_START: [f64; 4] = [0.2, -0.15, 0.0, -0.5];
-
-impl Default for Hoap3Arm {
-    fn default() -> Self {
-        Self::new()
-    }
-}
 
 delegate_kinematics!(Hoap3Arm);
 
@@ -271,12 +249,6 @@ impl Hoap3Reach {
     }
 }
 
-impl Default for Hoap3Reach {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 delegate_kinematics!(Hoap3Reach);
 
 /// CB-i-like 7-DOF right arm ("humanoid"), the robot of Sections III-C and III-G.
@@ -307,37 +279,19 @@ impl CbiArm {
 
     pub fn new() -> Self {
         let v = 240.0;
-        let joints = vec![
-            Joint::revolute(
-                "SFE",
-                [0.0, -Self::SHOULDER_OFFSET, 0.0],
-                -Vector3::y(),
-                JointLimit::deg(-60.0, 180.0, v),
-            ),
-            Joint::revolute(
-                "SAA",
-                [0.0; 3],
-                Vector3::x(),
-                JointLimit::deg(-150.0, 30.0, v),
-            ),
-            Joint::revolute(
-                "HR",
-                [0.0; 3],
-                Vector3::z(),
-                JointLimit::deg(-90.0, 90.0, v),
-            ),
-            Joint::revolute(
-                "EB",
-                [0.0, 0.0, -Self::UPPER_ARM],
-                Vector3::y(),
-                JointLimit::deg(-145.0, 0.0, v),
-            ),
-            Joint::revolute(
-                "WR",
-                [0.0, 0.0, -Self::FOREARM],
-                Vector3::z(),
-                JointLimit::deg(-90.0, 90.0, v),
-            ),
+        let mut joints = human_arm_joints(
+            [Self::SHOULDER_OFFSET, Self::UPPER_ARM, Self::FOREARM],
+            "HR",
+            [
+                [-60.0, 180.0],
+                [-150.0, 30.0],
+                [-90.0, 90.0],
+                [-145.0, 0.0],
+                [-90.0, 90.0],
+            ],
+            v,
+        );
+        joints.extend([
             Joint::revolute(
                 "WFE",
                 [0.0; 3],
@@ -350,7 +304,7 @@ impl CbiArm {
                 -Vector3::y(),
                 JointLimit::deg(-30.0, 20.0, v),
             ),
-        ];
+        ]);
         Self {
             chain: Chain::new(
                 "humanoid",
@@ -372,13 +326,30 @@ impl CbiArm {
 /// top and in front of the torso (between the body and the table). The start of every reach.
 pub const CBI_HOME: [f64; 7] = [0.0, -0.1, 0.0, -0.25, 0.0, 0.0, 0.0];
 
-impl Default for CbiArm {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 delegate_kinematics!(CbiArm);
+
+/// The shoulder, elbow and wrist-rotation joints that the HOAP-3 and CB-i arms share (same
+/// structure, their own numbers), in the order SFE, SAA, humeral rotation (`humeral`), EB, WR:
+/// SFE about -y at the right shoulder, `lengths[0]` to the right of the torso mid-line; SAA
+/// about x and the humeral rotation about z at the same point; EB about y at the elbow,
+/// `lengths[1]` (the upper arm) below the shoulder; WR about z at the wrist, `lengths[2]` (the
+/// forearm) below the elbow. `limits_deg` per joint in that order, `velocity_deg` on every one.
+fn human_arm_joints(
+    lengths: [f64; 3],
+    humeral: &'static str,
+    limits_deg: [[f64; 2]; 5],
+    velocity_deg: f64,
+) -> Vec<Joint> {
+    let [shoulder_offset, upper_arm, forearm] = lengths;
+    let limit = |i: usize| JointLimit::deg(limits_deg[i][0], limits_deg[i][1], velocity_deg);
+    vec![
+        Joint::revolute("SFE", [0.0, -shoulder_offset, 0.0], -Vector3::y(), limit(0)),
+        Joint::revolute("SAA", [0.0; 3], Vector3::x(), limit(1)),
+        Joint::revolute(humeral, [0.0; 3], Vector3::z(), limit(2)),
+        Joint::revolute("EB", [0.0, 0.0, -upper_arm], Vector3::y(), limit(3)),
+        Joint::revolute("WR", [0.0, 0.0, -forearm], Vector3::z(), limit(4)),
+    ]
+}
 
 /// CB-i-like 7-DOF oculomotor head (Section III-C: "three in the neck and two in each eye").
 ///
@@ -549,12 +520,6 @@ impl CbiHead {
             q[i + 1] = self.limits[i + 1].clamp(tilt);
         }
         q
-    }
-}
-
-impl Default for CbiHead {
-    fn default() -> Self {
-        Self::new()
     }
 }
 

@@ -1,10 +1,8 @@
 //! How a task's outcome is measured at the end of an execution: the final Cartesian error of a
 //! reach, where a thrown ball lands, the height a drum stroke hits.
 
+use dmplab_robots::ballistics;
 use dmplab_robots::nalgebra::Vector3;
-
-/// Standard gravity of eq (20) (m/s^2).
-pub const GRAVITY: f64 = 9.81;
 
 /// What the report measures, chosen from the policy (see [`Outcome::of`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -65,33 +63,23 @@ pub fn cymbal_point(height: f64) -> Vector3<f64> {
 
 /// Where a ball released at `position` with `velocity` crosses the horizontal plane
 /// z = `height` on its way down, by the ballistic flight of eq (20)
-/// (p(t) = p_r + v_r t - g t^2 e_z / 2). `None` when it never comes down to that height.
+/// ([`ballistics::landing`]). `None` when it never comes down to that height after the release
+/// (its apex stays below, or it is released below the plane already falling).
 pub fn landing(
     position: Vector3<f64>,
     velocity: Vector3<f64>,
     height: f64,
 ) -> Option<Vector3<f64>> {
-    // z(t) = z_r + v_z t - g t^2 / 2 = height: take the later root (descending crossing).
-    let (a, b, c) = (-0.5 * GRAVITY, velocity.z, position.z - height);
-    let disc = b * b - 4.0 * a * c;
-    // NaN-safe: a NaN discriminant or time fails these tests.
-    if disc.is_nan() || disc < 0.0 {
-        return None;
-    }
-    let t = (-b - disc.sqrt()) / (2.0 * a);
-    if t.is_nan() || t < 0.0 {
-        return None;
-    }
-    Some(Vector3::new(
-        position.x + velocity.x * t,
-        position.y + velocity.y * t,
-        height,
-    ))
+    // NaN-safe: a NaN time fails the test.
+    ballistics::landing(&position, &velocity, height)
+        .filter(|l| l.time >= 0.0)
+        .map(|l| l.point)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use dmplab_robots::ballistics::GRAVITY;
 
     #[test]
     fn landing_follows_eq_20() {
@@ -109,6 +97,8 @@ mod tests {
         let p = landing(Vector3::new(0.0, 0.0, 0.0), Vector3::new(v, 0.0, v), 0.0).unwrap();
         assert!((p.x - 16.0 / GRAVITY).abs() < 1e-12);
         assert!(landing(Vector3::zeros(), Vector3::new(1.0, 0.0, 1.0), 5.0).is_none());
+        // Released below the plane and falling: it crossed the plane before the release.
+        assert!(landing(Vector3::zeros(), Vector3::new(1.0, 0.0, -5.0), 0.5).is_none());
     }
 
     #[test]

@@ -26,13 +26,14 @@
 //! and q1 swings quickly, and N = 25 reproduces it only to 8e-3 rad (8e-2 rad at worst). With
 //! N >= 50 the generalization error no longer depends on N.
 
-use crate::arm2r::{Arm2R, Elbow, JointState, distance};
+use super::Outcome;
+use crate::Settings;
+use crate::arm2r::{Arm2R, Cartesian, Elbow, JointState, distance};
 use crate::error::{ReproError, Result};
 use crate::eval::{Progress, par_map};
-use crate::minjerk::Cartesian;
+use crate::figures::{ErrorCurve, Figure, Figure8Errors, Figure8Library};
 use crate::report::{Area, Cell, Report};
-use crate::select::Validation;
-use crate::{Settings, figures};
+use crate::validation::{self, ValidationItem};
 use dmp::{
     BandwidthCurve, Example, Integrator, LibraryConfig, PeriodicTiming, Policy, QueryOptions,
     StartState, TaskLibrary, Trajectory, Variant, rollout,
@@ -186,17 +187,17 @@ impl Periodic {
     }
 
     /// Validation items: the figure-8s at the quarter points between training amplitudes.
-    pub fn validation(&self) -> Result<Vec<Validation>> {
+    pub fn validation(&self) -> Result<Vec<ValidationItem>> {
         let (lo, hi) = self.range();
         let step = self.amplitudes[1] - self.amplitudes[0];
-        crate::grid::axis(lo, hi, step / crate::select::SUBDIVISIONS as f64)
+        crate::grid::axis(lo, hi, step / validation::SUBDIVISIONS as f64)
             .into_iter()
             .filter(|a| {
                 let u = (a - lo) / step;
                 (u - u.round()).abs() > 1e-6
             })
             .map(|a| {
-                Ok(Validation {
+                Ok(ValidationItem {
                     query: vec![a],
                     reference: self.trajectory(a)?,
                 })
@@ -209,7 +210,7 @@ impl Periodic {
         library: &TaskLibrary,
         candidates: &[f64],
     ) -> Result<BandwidthCurve> {
-        crate::select::trajectory_curve(library, &self.validation()?, candidates)
+        validation::trajectory_curve(library, &self.validation()?, candidates)
     }
 
     /// Mean steady-state hand error (m) of the generalized figure-8 at amplitude `a`, and the
@@ -255,17 +256,39 @@ impl Periodic {
         }
         Ok((sum / n as f64, path))
     }
+
+    /// What Fig. 13 shows: every example's hand path over one period (400 steps), its
+    /// frequency, and the example in joint space.
+    pub fn figure(&self) -> Result<Figure8Library> {
+        let omegas: Vec<f64> = self.amplitudes.iter().map(|&a| Self::omega(a)).collect();
+        let hand_paths = self
+            .amplitudes
+            .iter()
+            .map(|&a| {
+                let period = 2.0 * PI / Self::omega(a);
+                (0..=400)
+                    .map(|j| {
+                        let p = self.cartesian(a, period * j as f64 / 400.0).p;
+                        (p[0], p[1])
+                    })
+                    .collect()
+            })
+            .collect();
+        let joints = self
+            .amplitudes
+            .iter()
+            .map(|&a| self.trajectory(a))
+            .collect::<Result<_>>()?;
+        Ok(Figure8Library {
+            amplitudes: self.amplitudes.clone(),
+            omegas,
+            hand_paths,
+            joints,
+        })
+    }
 }
 
-/// Per-amplitude results of one variant.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Curve {
-    pub variant: Variant,
-    pub amplitudes: Vec<f64>,
-    pub errors_mm: Vec<f64>,
-}
-
-pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
+pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
     let mut setup = Periodic::default();
     let (n_basis, tried) = setup.choose_n_basis()?;
     setup.n_basis = n_basis;
@@ -284,7 +307,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
         |&a| {
             Variant::ALL
                 .iter()
-                .map(|v| setup.evaluate(&library, a, &crate::select::evaluation_options(*v, c)))
+                .map(|v| setup.evaluate(&library, a, &validation::evaluation_options(*v, c)))
                 .collect::<Result<Vec<_>>>()
         },
     );
@@ -317,23 +340,24 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
                     .variant(*v),
             );
         }
-        curves.push(Curve {
-            variant: *v,
-            amplitudes: amplitudes.clone(),
-            errors_mm,
+        curves.push(ErrorCurve {
+            name: v.name(),
+            points: amplitudes.iter().copied().zip(errors_mm).collect(),
         });
     }
-    let mut figures = vec![];
-    if let Some(dir) = &settings.out_dir {
-        figures.push(figures::fig13(dir, &setup)?);
-        let paths: Vec<(f64, Vec<[f64; 2]>)> = amplitudes
-            .iter()
-            .zip(&results)
-            .map(|(a, r)| (*a, r[0].1.clone()))
-            .collect();
-        figures.push(figures::fig14(dir, &setup, &curves, &paths)?);
-    }
-    Ok(Report {
+    let figures = if settings.figures() {
+        vec![
+            Figure::Figure8Library(setup.figure()?),
+            Figure::Figure8Errors(Figure8Errors {
+                training_amplitudes: setup.amplitudes.clone(),
+                curves,
+                hand_paths: results.iter().map(|r| r[0].1.clone()).collect(),
+            }),
+        ]
+    } else {
+        vec![]
+    };
+    let report = Report {
         experiment: "periodic".into(),
         settings: json!({
             "x_m": "0.3 + 0.2 cos(Omega t)",
@@ -354,7 +378,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
             "bandwidth_local_minima": curve.local_minima,
         }),
         cells,
-        figures,
+        figures: vec![],
         notes: vec![format!(
             "bandwidth c = {c:.1} chosen by the validation-set error (eq 18) at {} in-between amplitudes (local minima at {:?}); inner = A in [{:.2}, {:.2}] m",
             setup.validation()?.len(),
@@ -362,7 +386,8 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
             lo + spacing,
             hi - spacing
         )],
-    })
+    };
+    Ok(Outcome { report, figures })
 }
 
 #[cfg(test)]

@@ -1,4 +1,5 @@
-//! Choosing the bandwidth `c` of eq (15) by the validation-set error (Section II-B, Fig. 11).
+//! Validation-set selection of the bandwidth `c` of eq (15) (Section II-B, Fig. 11), and the
+//! query options every experiment uses at the chosen `c`.
 //!
 //! Validation items are analytic movements at in-between queries, which are not in the library:
 //! the training grid refined four times, without its own points. The cell centres alone would
@@ -15,12 +16,13 @@ use dmp::{
     BandwidthCurve, Integrator, QueryOptions, TaskLibrary, Trajectory, Variant, trajectory_error,
 };
 
-/// Subdivisions of the training spacing for the in-between queries ([`crate::grid::Rect::in_between`]).
+/// Subdivisions of the training spacing for the in-between queries
+/// ([`crate::grid::Rect::in_between`]).
 pub const SUBDIVISIONS: usize = 4;
 
 /// An in-between query and its analytic movement.
 #[derive(Debug, Clone)]
-pub struct Validation {
+pub struct ValidationItem {
     pub query: Vec<f64>,
     pub reference: Trajectory,
 }
@@ -51,7 +53,7 @@ pub fn evaluation_options(v: Variant, c: f64) -> QueryOptions {
 /// The validation curve of the trajectory error (eq 18, radians), integrated with ABM.
 pub fn trajectory_curve(
     library: &TaskLibrary,
-    items: &[Validation],
+    items: &[ValidationItem],
     candidates: &[f64],
 ) -> Result<BandwidthCurve> {
     Ok(dmp::validation_curve(

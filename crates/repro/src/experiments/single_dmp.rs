@@ -8,21 +8,19 @@
 //! trajectory's sample grid, hand error at the stop time). The three generalization variants do
 //! not apply here: nothing is regressed by LWR.
 
+use super::Outcome;
+use super::reaching::{ReachError, Reaching, TableStats};
 use crate::Settings;
 use crate::arm2r::distance;
 use crate::error::Result;
-use crate::eval::{DEG, Progress, integrate_to, par_map};
+use crate::eval::{Progress, par_map};
 use crate::paper::TABLE_II;
-use crate::reaching::{ReachError, Reaching, TableStats};
 use crate::report::Report;
-use dmp::{
-    DiscreteDmp, Gains, Integrator, Policy, Primitive, StartState, TaskLibrary, Variant,
-    fit_discrete, trajectory_error,
-};
+use dmp::{DiscreteDmp, Gains, Primitive, TaskLibrary, Variant, fit_discrete};
 use serde_json::json;
 
 /// The DMP of one example with its goal replaced by the GPR estimate for `target`, evaluated
-/// against the analytic reach to `target`.
+/// against the analytic reach to `target` ([`Reaching::reach_error`]).
 pub fn evaluate(
     setup: &Reaching,
     library: &TaskLibrary,
@@ -33,20 +31,7 @@ pub fn evaluate(
     library.gp().predict_mean_into(&target, &mut means)?;
     let mut dmp = single.clone();
     dmp.set_goal(&means[..2])?;
-    let reference = setup.trajectory(target)?;
-    let joint = trajectory_error(&Policy::Discrete(dmp.clone()), &reference, Integrator::Abm4)?;
-    let start = StartState {
-        position: reference.position(0).to_vec(),
-        velocity: reference.velocity(0).to_vec(),
-    };
-    let tau = dmp.tau();
-    let end = integrate_to(dmp, Integrator::Abm4, setup.dt, tau, &start)?;
-    let hand = setup.arm.fk([end.position[0], end.position[1]]);
-    Ok(ReachError {
-        joint_avg_deg: joint.average * DEG,
-        joint_max_deg: joint.max * DEG,
-        cart_cm: 100.0 * distance(hand, target),
-    })
+    setup.reach_error(dmp, target)
 }
 
 /// Index of the training target nearest to `q` (ties to the lower index).
@@ -61,7 +46,7 @@ fn nearest(targets: &[[f64; 2]], q: [f64; 2]) -> usize {
     best.1
 }
 
-pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
+pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
     let setup = Reaching::default();
     let library = setup.library()?;
     let targets = setup.targets();
@@ -77,8 +62,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
         .collect::<Result<_>>()?;
     let centre = setup.area.centre();
     let central = nearest(&targets, centre);
-    let step = settings.eval_step_cm.unwrap_or(1.0) / 100.0;
-    let queries = setup.area.grid(step);
+    let (queries, step) = setup.evaluation_queries(settings);
     let inner = setup.inner();
     let results = par_map(
         &queries,
@@ -106,7 +90,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
                 .map(|c| c.variant(Variant::OwnGoal).example(name)),
         );
     }
-    Ok(Report {
+    let report = Report {
         experiment: "single-dmp".into(),
         settings: json!({
             "n_basis": setup.n_basis,
@@ -123,5 +107,9 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
             "'central' = the DMP of the example at ({:.2}, {:.2}) m for every query; 'nearest' = the DMP of the query's nearest example",
             targets[central][0], targets[central][1]
         )],
+    };
+    Ok(Outcome {
+        report,
+        figures: vec![],
     })
 }

@@ -13,20 +13,22 @@
 //! kinematics and `J qdot`), and its error is the horizontal miss where the descending ball
 //! crosses the target height. Targets on a 2 cm grid are evaluated with ABM and with Euler.
 
+use super::Outcome;
+use crate::Settings;
 use crate::arm2r::Arm2R;
-use crate::ballistics;
 use crate::error::{ReproError, Result};
 use crate::eval::{AreaStat, Progress, integrate_to, par_map};
+use crate::figures::{Figure, ThrowingVelocities, Velocities};
 use crate::grid::{Rect, time_grid};
 use crate::paper::table_iii;
-use crate::quintic::{Boundary, Quintic};
 use crate::report::{Area, Cell, Method, Report};
-use crate::select::{Validation, trajectory_curve};
-use crate::{Settings, figures};
+use crate::validation::{self, ValidationItem, evaluation_options, trajectory_curve};
 use dmp::{
-    BandwidthCurve, Example, Generalized, LibraryConfig, Policy, QueryOptions, StartState,
-    TaskLibrary, Trajectory, Variant,
+    BandwidthCurve, Example, Generalized, Integrator, LibraryConfig, Policy, QueryOptions,
+    StartState, TaskLibrary, Trajectory, Variant, rollout,
 };
+use dmplab_robots::ballistics;
+use dmplab_robots::throw::{Swing, Throw};
 use serde_json::json;
 use std::time::Instant;
 
@@ -58,26 +60,6 @@ impl Default for Throwing {
     }
 }
 
-/// The analytic throw at one target.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Throw {
-    pub target: [f64; 2],
-    pub release_time: f64,
-    pub duration: f64,
-    pub release_velocity: [f64; 2],
-    pub joint_release_velocity: [f64; 2],
-    pub goal: [f64; 2],
-    segments: [[Quintic; 2]; 2],
-}
-
-impl Throw {
-    /// Joint positions, velocities and accelerations at `t`.
-    pub fn at(&self, t: f64) -> [Boundary; 2] {
-        let seg = if t <= self.release_time { 0 } else { 1 };
-        [self.segments[seg][0].at(t), self.segments[seg][1].at(t)]
-    }
-}
-
 impl Throwing {
     pub fn q_start(&self) -> [f64; 2] {
         [
@@ -91,53 +73,28 @@ impl Throwing {
         self.arm.fk(self.q_rel)
     }
 
-    /// The example throw to `target`.
-    pub fn throw(&self, target: [f64; 2]) -> Result<Throw> {
+    /// The example throw to `target` (2 joints): released at `Q_rel` with the minimum-speed
+    /// velocity, `t_r = 0.45 + 0.02 x_t + 0.02 y_t`, follow-through `T - t_r` with
+    /// `T = t_r + 0.45`.
+    pub fn throw(&self, target: [f64; 2]) -> Result<Throw<2>> {
         let v = ballistics::min_speed_velocity(self.release_point(), target);
         let qd = crate::arm2r::mul(&self.arm.jacobian_inverse(self.q_rel)?, v);
         let t_r = 0.45 + 0.02 * target[0] + 0.02 * target[1];
         let big_t = t_r + 0.45;
-        let start = self.q_start();
-        let goal = [
-            self.q_rel[0] + 0.5 * (big_t - t_r) * qd[0],
-            self.q_rel[1] + 0.5 * (big_t - t_r) * qd[1],
-        ];
-        let seg = |i: usize| -> Result<[Quintic; 2]> {
-            let release = Boundary {
-                p: self.q_rel[i],
-                v: qd[i],
-                a: 0.0,
-            };
-            Ok([
-                Quintic::new(0.0, t_r, Boundary::rest(start[i]), release)?,
-                Quintic::new(t_r, big_t, release, Boundary::rest(goal[i]))?,
-            ])
-        };
-        let (s0, s1) = (seg(0)?, seg(1)?);
-        Ok(Throw {
-            target,
+        let swing = Swing {
+            start: self.q_start(),
+            release: self.q_rel,
+            release_velocity: qd,
             release_time: t_r,
-            duration: big_t,
-            release_velocity: v,
-            joint_release_velocity: qd,
-            goal,
-            segments: [[s0[0], s1[0]], [s0[1], s1[1]]],
-        })
+            follow_through: big_t - t_r,
+        };
+        Ok(Throw::new(target, v, &swing)?)
     }
 
     /// The joint trajectory of a throw, sampled uniformly over `[0, T]`.
-    pub fn trajectory(&self, throw: &Throw) -> Result<Trajectory> {
+    pub fn trajectory(&self, throw: &Throw<2>) -> Result<Trajectory> {
         let (steps, h) = time_grid(throw.duration, self.dt);
-        let (mut t, mut p, mut v, mut a) = (vec![], vec![], vec![], vec![]);
-        for j in 0..=steps {
-            let time = j as f64 * h;
-            let b = throw.at(time);
-            t.push(time);
-            p.extend([b[0].p, b[1].p]);
-            v.extend([b[0].v, b[1].v]);
-            a.extend([b[0].a, b[1].a]);
-        }
-        Ok(Trajectory::new(t, 2, p, v, a)?)
+        Ok(throw.trajectory((0..=steps).map(|j| j as f64 * h).collect())?)
     }
 
     /// The examples of a training grid with spacing `spacing` (m); the release time is the one
@@ -166,12 +123,12 @@ impl Throwing {
     }
 
     /// Analytic throws at the in-between queries of a training grid.
-    pub fn validation(&self, spacing: f64) -> Result<Vec<Validation>> {
+    pub fn validation(&self, spacing: f64) -> Result<Vec<ValidationItem>> {
         self.area
-            .in_between(spacing, crate::select::SUBDIVISIONS)
+            .in_between(spacing, validation::SUBDIVISIONS)
             .into_iter()
             .map(|q| {
-                Ok(Validation {
+                Ok(ValidationItem {
                     query: q.to_vec(),
                     reference: self.trajectory(&self.throw(q)?)?,
                 })
@@ -219,6 +176,73 @@ impl Throwing {
     ) -> Result<f64> {
         Ok(self.miss(&library.generalize(&target, opts)?, target, method)?)
     }
+
+    /// Joint velocities of a generalized throw up to its estimated release time (ABM, own
+    /// goal at bandwidth `c`).
+    fn generalized_velocities(
+        &self,
+        library: &TaskLibrary,
+        q: [f64; 2],
+        c: f64,
+    ) -> Result<Velocities> {
+        let answer = library.generalize(&q, &evaluation_options(Variant::OwnGoal, c))?;
+        let Policy::Discrete(dmp) = answer.policy else {
+            return Err(ReproError::Setup("discrete policy expected".into()));
+        };
+        let t_r = answer.extras[0];
+        let (steps, h) = time_grid(t_r, self.dt);
+        let out = rollout(
+            dmp,
+            Integrator::Abm4,
+            h,
+            steps,
+            &StartState::at_rest(&self.q_start()),
+        )?;
+        Ok((0..out.len())
+            .map(|j| (out.times[j], [out.velocity(j)[0], out.velocity(j)[1]]))
+            .collect())
+    }
+
+    /// What Fig. 10 shows for the 50 cm library at bandwidth `c`: the training velocities up
+    /// to release, the generalized ones at the 32 cell centres and at q = (2.95, 1.35) m, with
+    /// the examples that made the latter.
+    pub fn figure(&self, library: &TaskLibrary, c: f64) -> Result<ThrowingVelocities> {
+        let spacing = 0.5;
+        let targets = self.area.grid(spacing);
+        let training: Vec<Velocities> = targets
+            .iter()
+            .map(|&t| {
+                let th = self.throw(t)?;
+                let tr = self.trajectory(&th)?;
+                Ok((0..tr.len())
+                    .take_while(|&j| tr.times()[j] <= th.release_time + 1e-12)
+                    .map(|j| (tr.times()[j], [tr.velocity(j)[0], tr.velocity(j)[1]]))
+                    .collect())
+            })
+            .collect::<Result<_>>()?;
+        let centres = self.area.cell_centres(spacing);
+        let generalized: Vec<Velocities> = centres
+            .iter()
+            .map(|&q| self.generalized_velocities(library, q, c))
+            .collect::<Result<_>>()?;
+        let probe = [2.95, 1.35];
+        let probe_velocities = self.generalized_velocities(library, probe, c)?;
+        let used = library
+            .generalize(&probe, &evaluation_options(Variant::OwnGoal, c))?
+            .used
+            .iter()
+            .map(|&(k, _)| k)
+            .collect();
+        Ok(ThrowingVelocities {
+            training,
+            targets,
+            centres,
+            generalized,
+            probe,
+            probe_velocities,
+            used,
+        })
+    }
 }
 
 /// The bandwidth of the throwing study: chosen on the 50 cm grid (Fig. 11) by eq (18).
@@ -233,7 +257,7 @@ pub fn choose_bandwidth(
 
 const METHODS: [Method; 2] = [Method::Abm, Method::Euler];
 
-pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
+pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
     let setup = Throwing::default();
     let (coarse, curve) = choose_bandwidth(&setup, &settings.candidates())?;
     let c = curve.best;
@@ -243,10 +267,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
     let mut timings = serde_json::Map::new();
     let mut notes = vec![format!(
         "bandwidth c = {c:.1} chosen by the validation-set error (eq 18) on the 50 cm grid at {} in-between queries (local minima at {:?}; the paper found c ~ 2.2); used for every grid",
-        setup
-            .area
-            .in_between(0.5, crate::select::SUBDIVISIONS)
-            .len(),
+        setup.area.in_between(0.5, validation::SUBDIVISIONS).len(),
         curve.local_minima
     )];
     for &grid_cm in &settings.grids {
@@ -263,7 +284,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
         let results = par_map(&queries, settings.threads, &label, progress, |&q| {
             let mut out = [[0.0; 2]; 3];
             for (vi, v) in Variant::ALL.iter().enumerate() {
-                let answer = library.generalize(&q, &crate::select::evaluation_options(*v, c))?;
+                let answer = library.generalize(&q, &evaluation_options(*v, c))?;
                 for (mi, m) in METHODS.iter().enumerate() {
                     out[vi][mi] = setup.miss(&answer, q, *m)?;
                 }
@@ -290,7 +311,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
                 setup.evaluate(
                     &library,
                     q,
-                    &crate::select::evaluation_options(Variant::OwnGoal, c),
+                    &evaluation_options(Variant::OwnGoal, c),
                     Method::Abm,
                 )
             },
@@ -306,12 +327,12 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
                     let s = stats[vi][mi].get(area);
                     let (pa, pm) = match (paper, m) {
                         (Some(p), Method::Abm) => {
-                            (Some(pick(p.abm_avg, area)), Some(pick(p.abm_max, area)))
+                            (Some(p.abm_avg.get(area)), Some(p.abm_max.get(area)))
                         }
                         (Some(p), Method::Euler) => {
-                            (Some(pick(p.euler_avg, area)), Some(pick(p.euler_max, area)))
+                            (Some(p.euler_avg.get(area)), Some(p.euler_max.get(area)))
                         }
-                        (None, _) => (None, None),
+                        _ => (None, None),
                     };
                     for (metric, paper, measured) in [
                         ("throw_avg_cm", pa, s.mean()),
@@ -346,11 +367,12 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
             train_stat.max()
         ));
     }
-    let mut figures = vec![];
-    if let Some(dir) = &settings.out_dir {
-        figures.push(figures::fig10(dir, &setup, &coarse, c)?);
-    }
-    Ok(Report {
+    let figures = if settings.figures() {
+        vec![Figure::ThrowingVelocities(setup.figure(&coarse, c)?)]
+    } else {
+        vec![]
+    };
+    let report = Report {
         experiment: "throwing".into(),
         settings: json!({
             "base_m": setup.arm.base,
@@ -371,16 +393,10 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
             "timings": timings,
         }),
         cells,
-        figures,
+        figures: vec![],
         notes,
-    })
-}
-
-fn pick(p: crate::paper::FullInner, area: Area) -> f64 {
-    match area {
-        Area::Full => p.full,
-        Area::Inner => p.inner,
-    }
+    };
+    Ok(Outcome { report, figures })
 }
 
 #[cfg(test)]
@@ -402,9 +418,6 @@ mod tests {
                 assert!((rel[i].v - th.joint_release_velocity[i]).abs() < 1e-9);
                 assert!((end[i].p - th.goal[i]).abs() < 1e-9 && end[i].v.abs() < 1e-9);
             }
-            // Continuity at release from the second segment too.
-            let after = th.segments[1][0].at(th.release_time);
-            assert!((after.v - rel[0].v).abs() < 1e-9);
             let v = s
                 .arm
                 .hand_velocity([rel[0].p, rel[1].p], [rel[0].v, rel[1].v]);

@@ -8,18 +8,20 @@
 //! queries: the joint error along the trajectory (eqs 18-19, on the analytic trajectory's sample
 //! grid) and the Cartesian error of the hand at `t = tau*`.
 
+use super::Outcome;
+use crate::Settings;
 use crate::arm2r::{Arm2R, Elbow, distance};
 use crate::error::{ReproError, Result};
 use crate::eval::{AreaStat, DEG, Progress, integrate_to, par_map};
+use crate::figures::{Figure, ReachingExamples};
 use crate::grid::{Rect, time_grid};
-use crate::minjerk::MinJerk;
 use crate::paper::{ReachingTable, TABLE_I};
 use crate::report::{Area, Cell, Report};
-use crate::select::{Validation, trajectory_curve};
-use crate::{Settings, figures};
+use crate::validation::{self, ValidationItem, trajectory_curve};
+use dmp::minimum_jerk;
 use dmp::{
-    BandwidthCurve, Example, Integrator, LibraryConfig, Policy, QueryOptions, StartState,
-    TaskLibrary, Trajectory, Variant, trajectory_error,
+    BandwidthCurve, DiscreteDmp, Example, Integrator, LibraryConfig, Policy, Primitive,
+    QueryOptions, StartState, TaskLibrary, Trajectory, Variant, trajectory_error,
 };
 use serde_json::json;
 
@@ -68,20 +70,20 @@ impl Reaching {
         0.8 + 0.6 * distance(target, self.p0)
     }
 
-    /// The analytic joint-space reach to `target`, sampled uniformly with a step as close to
-    /// `dt` as lands exactly on `T`.
+    /// The analytic joint-space reach to `target`: the Cartesian minimum-jerk straight line
+    /// from `P0` (ref. \[49\]; [`minimum_jerk`] in each coordinate, one profile for both)
+    /// through the arm's inverse kinematics, sampled uniformly with a step as close to `dt` as
+    /// lands exactly on `T`.
     pub fn trajectory(&self, target: [f64; 2]) -> Result<Trajectory> {
-        let mj = MinJerk {
-            from: self.p0,
-            to: target,
-            duration: self.duration(target),
-        };
-        let (steps, h) = time_grid(mj.duration, self.dt);
+        let duration = self.duration(target);
+        let (steps, h) = time_grid(duration, self.dt);
         let (mut t, mut p, mut v, mut a) = (vec![], vec![], vec![], vec![]);
         for j in 0..=steps {
             let time = j as f64 * h;
-            let c = mj.at(time);
-            let s = self.arm.to_joint(c.p, c.v, c.a, Elbow::Up)?;
+            let [x, y] = [0, 1].map(|i| minimum_jerk(self.p0[i], target[i], duration, time));
+            let s = self
+                .arm
+                .to_joint([x.0, y.0], [x.1, y.1], [x.2, y.2], Elbow::Up)?;
             t.push(time);
             p.extend(s.q);
             v.extend(s.qd);
@@ -121,12 +123,12 @@ impl Reaching {
     }
 
     /// Analytic reaches to the in-between queries ([`Rect::in_between`], 4 subdivisions).
-    pub fn validation(&self) -> Result<Vec<Validation>> {
+    pub fn validation(&self) -> Result<Vec<ValidationItem>> {
         self.area
-            .in_between(self.spacing, crate::select::SUBDIVISIONS)
+            .in_between(self.spacing, validation::SUBDIVISIONS)
             .into_iter()
             .map(|q| {
-                Ok(Validation {
+                Ok(ValidationItem {
                     query: q.to_vec(),
                     reference: self.trajectory(q)?,
                 })
@@ -150,25 +152,49 @@ impl Reaching {
         target: [f64; 2],
         opts: &QueryOptions,
     ) -> Result<ReachError> {
-        let answer = library.generalize(&target, opts)?;
-        let reference = self.trajectory(target)?;
-        let joint = trajectory_error(&answer.policy, &reference, Integrator::Abm4)?;
-        let Policy::Discrete(dmp) = answer.policy else {
+        let Policy::Discrete(dmp) = library.generalize(&target, opts)?.policy else {
             return Err(ReproError::Setup(
                 "a reaching library generalizes to discrete DMPs".into(),
             ));
         };
+        self.reach_error(dmp, target)
+    }
+
+    /// The errors of `dmp` against the analytic reach to `target`: eqs (18-19) on the reach's
+    /// sample grid, and the hand's distance from the target at `t = tau` (ABM, from the
+    /// reach's start state).
+    pub fn reach_error(&self, dmp: DiscreteDmp, target: [f64; 2]) -> Result<ReachError> {
+        let reference = self.trajectory(target)?;
+        let joint = trajectory_error(&Policy::Discrete(dmp.clone()), &reference, Integrator::Abm4)?;
         let start = StartState {
             position: reference.position(0).to_vec(),
             velocity: reference.velocity(0).to_vec(),
         };
-        let tau = dmp::Primitive::tau(&dmp);
+        let tau = dmp.tau();
         let end = integrate_to(dmp, Integrator::Abm4, self.dt, tau, &start)?;
         let hand = self.arm.fk([end.position[0], end.position[1]]);
         Ok(ReachError {
             joint_avg_deg: joint.average * DEG,
             joint_max_deg: joint.max * DEG,
             cart_cm: 100.0 * distance(hand, target),
+        })
+    }
+
+    /// The evaluation queries of Tables I and II: a grid over the training area with the
+    /// spacing of `settings` (1 cm by default), and that spacing (m).
+    pub fn evaluation_queries(&self, settings: &Settings) -> (Vec<[f64; 2]>, f64) {
+        let step = settings.eval_step_cm.unwrap_or(1.0) / 100.0;
+        (self.area.grid(step), step)
+    }
+
+    /// What Fig. 3 shows: the examples in joint space and their targets.
+    pub fn figure(&self) -> Result<ReachingExamples> {
+        Ok(ReachingExamples {
+            trajectories: self.examples()?.into_iter().map(|e| e.trajectory).collect(),
+            targets: self.targets(),
+            area: self.area,
+            inner: self.inner(),
+            start: self.p0,
         })
     }
 }
@@ -192,10 +218,6 @@ impl TableStats {
     pub fn cells(&self, experiment: &str, paper: &ReachingTable) -> Vec<Cell> {
         let mut out = vec![];
         for area in Area::BOTH {
-            let pick = |p: crate::paper::FullInner| match area {
-                Area::Full => p.full,
-                Area::Inner => p.inner,
-            };
             for (metric, value, p) in [
                 (
                     "joint_avg_deg",
@@ -210,21 +232,20 @@ impl TableStats {
                 ("cart_avg_cm", self.cart.get(area).mean(), paper.cart_avg),
                 ("cart_max_cm", self.cart.get(area).max(), paper.cart_max),
             ] {
-                out.push(Cell::new(experiment, metric, Some(pick(p)), value).area(area));
+                out.push(Cell::new(experiment, metric, Some(p.get(area)), value).area(area));
             }
         }
         out
     }
 }
 
-/// Runs the study: chooses c, evaluates all three variants, draws Fig. 3.
-pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
+/// Runs the study: chooses c, evaluates all three variants; the data of Fig. 3.
+pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
     let setup = Reaching::default();
     let library = setup.library()?;
     let curve = setup.bandwidth_curve(&library, &settings.candidates())?;
     let c = curve.best;
-    let step = settings.eval_step_cm.unwrap_or(1.0) / 100.0;
-    let queries = setup.area.grid(step);
+    let (queries, step) = setup.evaluation_queries(settings);
     let inner = setup.inner();
     let per_query = par_map(
         &queries,
@@ -234,7 +255,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
         |&q| {
             Variant::ALL
                 .iter()
-                .map(|v| setup.evaluate(&library, q, &crate::select::evaluation_options(*v, c)))
+                .map(|v| setup.evaluate(&library, q, &validation::evaluation_options(*v, c)))
                 .collect::<Result<Vec<_>>>()
         },
     );
@@ -252,11 +273,12 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
                 .map(|cell| cell.variant(*v)),
         );
     }
-    let mut figures = vec![];
-    if let Some(dir) = &settings.out_dir {
-        figures.push(figures::fig3(dir, &setup)?);
-    }
-    Ok(Report {
+    let figures = if settings.figures() {
+        vec![Figure::ReachingExamples(setup.figure()?)]
+    } else {
+        vec![]
+    };
+    let report = Report {
         experiment: "reaching".into(),
         settings: json!({
             "examples": queries_len(&setup),
@@ -275,16 +297,17 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
             "bandwidth_local_minima": curve.local_minima,
         }),
         cells,
-        figures,
+        figures: vec![],
         notes: vec![format!(
             "bandwidth c = {c:.1} chosen by the validation-set error (eq 18) at {} in-between queries (local minima at {:?}; the paper found c ~ 2.2)",
             setup
                 .area
-                .in_between(setup.spacing, crate::select::SUBDIVISIONS)
+                .in_between(setup.spacing, validation::SUBDIVISIONS)
                 .len(),
             curve.local_minima
         )],
-    })
+    };
+    Ok(Outcome { report, figures })
 }
 
 fn queries_len(setup: &Reaching) -> usize {

@@ -2,16 +2,18 @@
 //! bandwidth c of eq (15), measured two ways on the 50 cm throwing grid (the trajectory error of
 //! eq (18), which needs no new throws, and the throwing error, which would need the robot to
 //! throw) and once on the reaching library. The validation items are the in-between queries of
-//! [`crate::select`]; the reading is the default one (own goal).
+//! [`crate::validation`]; the reading is the default one (own goal).
 
+use super::Outcome;
+use super::reaching::Reaching;
+use super::throwing::Throwing;
+use crate::Settings;
 use crate::error::{ReproError, Result};
 use crate::eval::{DEG, Progress};
+use crate::figures::{Figure, ScaledCurve, ValidationCurves};
 use crate::paper::OPTIMAL_C;
-use crate::reaching::Reaching;
 use crate::report::{Cell, Method, Report};
-use crate::select::selection_options;
-use crate::throwing::Throwing;
-use crate::{Settings, figures};
+use crate::validation::selection_options;
 use dmp::BandwidthCurve;
 use serde_json::json;
 
@@ -26,7 +28,23 @@ pub struct NamedCurve {
     pub curve: BandwidthCurve,
 }
 
-pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
+impl NamedCurve {
+    /// The answered, finite points in the reported unit, for Fig. 11.
+    pub fn scaled(&self) -> ScaledCurve {
+        ScaledCurve {
+            unit: self.unit,
+            points: self
+                .curve
+                .points
+                .iter()
+                .filter(|p| p.unanswered == 0 && p.error.is_finite())
+                .map(|p| (p.c, p.error * self.scale))
+                .collect(),
+        }
+    }
+}
+
+pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
     let cands = settings.candidates();
     let throwing = Throwing::default();
     let reaching = Reaching::default();
@@ -128,24 +146,25 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
             nc.unit
         ));
     }
-    let mut figs = vec![];
-    if let Some(dir) = &settings.out_dir {
-        figs.push(figures::fig11(
-            dir,
-            "fig11_throwing.png",
-            "Throwing, 50 cm grid",
-            &curves[0],
-            Some(&curves[1]),
-        )?);
-        figs.push(figures::fig11(
-            dir,
-            "fig11_reaching.png",
-            "Reaching, 10 cm grid",
-            &curves[2],
-            None,
-        )?);
-    }
-    Ok(Report {
+    let figures = if settings.figures() {
+        vec![
+            Figure::Validation(ValidationCurves {
+                file: "fig11_throwing.png",
+                title: "Throwing, 50 cm grid",
+                trajectory: curves[0].scaled(),
+                throwing: Some(curves[1].scaled()),
+            }),
+            Figure::Validation(ValidationCurves {
+                file: "fig11_reaching.png",
+                title: "Reaching, 10 cm grid",
+                trajectory: curves[2].scaled(),
+                throwing: None,
+            }),
+        ]
+    } else {
+        vec![]
+    };
+    let report = Report {
         experiment: "bandwidth".into(),
         settings: json!({
             "candidates": cands,
@@ -156,7 +175,8 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Report> {
             "integrator": "abm",
         }),
         cells,
-        figures: figs,
+        figures: vec![],
         notes,
-    })
+    };
+    Ok(Outcome { report, figures })
 }
