@@ -15,11 +15,9 @@
 //! the GPR goal model (`omit_goal_model`) and without variances, as a robot's bulk queries would;
 //! a second latency line shows the full answer.
 
+use dmplab_client::{Client, seed};
+use dmplab_common::session::loopback_peer;
 use dmplab_proto::v1;
-use dmplab_repro::reaching::Reaching;
-use dmplab_service::client::Client;
-use dmplab_service::convert::example_to_wire;
-use dmplab_service::session::loopback_peer;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -90,27 +88,7 @@ fn main() {
         let client = Client::new(open(base + 2, &[base]).await);
         tokio::time::sleep(Duration::from_millis(500)).await;
 
-        let names = vec!["shoulder".to_string(), "elbow".to_string()];
-        let demos = Reaching::default()
-            .examples()
-            .unwrap()
-            .iter()
-            .enumerate()
-            .map(|(k, e)| example_to_wire("reaching", &format!("r{k:02}"), e, &names))
-            .collect();
-        client
-            .store(&v1::DemonstrationBatch {
-                task: "reaching".into(),
-                demonstrations: demos,
-                config: Some(v1::TaskConfig {
-                    kind: v1::MovementKind::Discrete as i32,
-                    n_basis: 30,
-                    ..Default::default()
-                }),
-                replace_config: false,
-            })
-            .await
-            .unwrap();
+        client.store(&seed::reaching().unwrap().batch()).await.unwrap();
         // Warm up: builds the task model, fills connection buffers.
         latency(&client, 200, true).await;
 

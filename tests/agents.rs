@@ -1,25 +1,27 @@
 //! Cross-service tests of the robot agents: library, generalizer, agents and a client on
 //! separate Zenoh sessions in one process (loopback endpoints, no multicast scouting), seeded
-//! from the simulated kinesthetic teaching of `dmplab-robots`.
+//! with the robot tasks of the seed catalogue (`dmplab_client::seed`: simulated kinesthetic
+//! teaching on the models of `dmplab-robots`).
 
 use dmp::{Example, Integrator, Policy, StartState};
-use dmplab_agents::reports::ReportCollector;
-use dmplab_agents::vision::{self, VisionStream};
 use dmplab_agents::{AgentConfig, RobotKind};
+use dmplab_client::Client;
+use dmplab_client::reports::ReportCollector;
+use dmplab_client::seed;
+use dmplab_client::tour::robots::in_between as in_between_queries;
+use dmplab_client::vision::{self, VisionStream};
+use dmplab_common::convert;
 use dmplab_proto::codec::{Format, decode, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode, ExecutionStatus, MovementKind};
 use dmplab_robots::nalgebra::Vector3;
 use dmplab_robots::vision::StereoVision;
-use dmplab_robots::{Kinematics, models, teach};
-use dmplab_service::client::Client;
-use dmplab_service::convert::{self, example_to_wire};
-use std::sync::Arc;
+use dmplab_robots::{Kinematics, models};
 use std::time::Duration;
 use zenoh::Session;
 
 mod common;
-use common::{endpoint, open, port, wait_alive};
+use common::{open, start_generalizer, start_library, tempdir, wait_alive};
 
 /// Library + generalizer + all three agents + a client, each service on its own session.
 struct Lab {
@@ -38,18 +40,9 @@ impl Lab {
 }
 
 async fn lab(name: &str) -> Lab {
-    let dir = std::env::temp_dir().join(format!("dmplab-agents-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let lib_ep = endpoint(port());
-    let lib_session = open(std::slice::from_ref(&lib_ep), &[]).await;
-    let store = Arc::new(dmplab_library::Store::open(&dir).unwrap());
-    let library = dmplab_library::serve(lib_session.clone(), store, "lib")
-        .await
-        .unwrap();
-    let gen_session = open(&[], std::slice::from_ref(&lib_ep)).await;
-    let generalizer = dmplab_generalizer::serve(gen_session.clone(), "gen")
-        .await
-        .unwrap();
+    let library = start_library(&tempdir(name), "lib").await;
+    let lib_ep = library.endpoint.clone();
+    let (generalizer, gen_session) = start_generalizer(&lib_ep, "gen").await;
     let agent_session = open(&[], std::slice::from_ref(&lib_ep)).await;
     let mut agents = Vec::new();
     for kind in RobotKind::ALL {
@@ -68,80 +61,26 @@ async fn lab(name: &str) -> Lab {
     Lab {
         client,
         reports,
-        _library: library,
+        _library: library.service,
         _generalizer: generalizer,
         _agents: agents,
-        _sessions: vec![lib_session, gen_session, agent_session],
+        _sessions: vec![library.session, gen_session, agent_session],
     }
 }
 
-fn joint_names(kin: &dyn Kinematics) -> Vec<String> {
-    kin.joint_names().iter().map(|n| n.to_string()).collect()
+/// Stores a task of the seed catalogue (the configuration and examples `dmplab up` stores);
+/// returns its examples.
+async fn seed(lab: &Lab, build: seed::Build) -> Vec<Example> {
+    let seed = build().unwrap();
+    lab.api().store(&seed.batch()).await.unwrap();
+    seed.examples
 }
 
-async fn seed(
-    lab: &Lab,
-    task: &str,
-    kind: MovementKind,
-    dofs: Vec<String>,
-    extras: Vec<String>,
-    examples: &[Example],
-) {
-    let batch = v1::DemonstrationBatch {
-        task: task.into(),
-        demonstrations: examples
-            .iter()
-            .enumerate()
-            .map(|(k, e)| example_to_wire(task, &format!("{task}-{k:03}"), e, &dofs))
-            .collect(),
-        config: Some(v1::TaskConfig {
-            kind: kind as i32,
-            n_basis: if kind == MovementKind::Periodic {
-                25
-            } else {
-                30
-            },
-            bandwidth: 1.2,
-            dof_names: dofs.clone(),
-            extra_names: extras,
-            ..Default::default()
-        }),
-        replace_config: false,
-    };
-    lab.api().store(&batch).await.unwrap();
-}
-
-/// Seeds the HOAP reaching library from simulated teaching; returns its examples.
-async fn seed_hoap(lab: &Lab) -> Vec<Example> {
-    let examples = teach::hoap_reaching().unwrap();
-    seed(
-        lab,
-        "hoap-reach",
-        MovementKind::Discrete,
-        joint_names(&models::Hoap3Reach::new()),
-        vec![],
-        &examples,
-    )
-    .await;
-    examples
-}
-
-/// Midpoints between each of the first `count` example queries and its nearest neighbour.
+/// Midpoints between each of the first `count` example queries and its nearest neighbour (the
+/// queries of the robot tour).
 fn in_between(examples: &[Example], count: usize) -> Vec<Vec<f64>> {
-    let d2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>();
-    let step = (examples.len() / count).max(1);
-    (0..count)
-        .map(|k| {
-            let a = &examples[(k * step + step / 2) % examples.len()].query;
-            let b = examples
-                .iter()
-                .map(|e| &e.query)
-                .filter(|q| *q != a)
-                .min_by(|p, q| d2(a, p).total_cmp(&d2(a, q)))
-                .unwrap();
-            a.iter().zip(b).map(|(x, y)| 0.5 * (x + y)).collect()
-        })
-        .collect()
+    let queries: Vec<&[f64]> = examples.iter().map(|e| e.query.as_slice()).collect();
+    in_between_queries(&queries, count)
 }
 
 async fn request(lab: &Lab, task: &str, query: &[f64], id: &str, robot: &str) -> v1::Policy {
@@ -182,7 +121,7 @@ fn status(r: &v1::ExecutionReport) -> ExecutionStatus {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn executed_policy_ends_where_its_rollout_ends_and_reaches_the_target() {
     let lab = lab("rollout").await;
-    let examples = seed_hoap(&lab).await;
+    let examples = seed(&lab, seed::hoap_reach).await;
     for (k, q) in in_between(&examples, 2).iter().enumerate() {
         let id = format!("rollout-{k}");
         let policy = request(&lab, "hoap-reach", q, &id, "hoap").await;
@@ -219,7 +158,7 @@ async fn executed_policy_ends_where_its_rollout_ends_and_reaches_the_target() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn bad_policies_are_rejected_with_their_reason() {
     let lab = lab("reject").await;
-    let examples = seed_hoap(&lab).await;
+    let examples = seed(&lab, seed::hoap_reach).await;
     let q = &in_between(&examples, 1)[0];
     let good = request(&lab, "hoap-reach", q, "probe", "").await;
 
@@ -282,7 +221,7 @@ async fn bad_policies_are_rejected_with_their_reason() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_new_trajectory_preempts_and_starts_from_the_current_state() {
     let lab = lab("preempt").await;
-    let examples = seed_hoap(&lab).await;
+    let examples = seed(&lab, seed::hoap_reach).await;
     let targets = in_between(&examples, 2);
     let feedback = lab
         .client
@@ -348,39 +287,19 @@ async fn a_new_trajectory_preempts_and_starts_from_the_current_state() {
 async fn the_humanoid_follows_a_moving_object_and_corrects_the_vision_offset() {
     let lab = lab("follow").await;
     let vision_model = StereoVision::cbi();
-    let examples = teach::humanoid_reaching(&vision_model).unwrap();
-    seed(
-        &lab,
-        "humanoid-reach",
-        MovementKind::Discrete,
-        joint_names(&models::CbiArm::new()),
-        vec![],
-        &examples,
-    )
-    .await;
+    let examples = seed(&lab, seed::humanoid_reach).await;
     let estimates = in_between(&examples, 2);
-    let truth = |q: &[f64]| {
-        let q = Vector3::new(q[0], q[1], q[2]);
-        let mut p = q;
-        for _ in 0..50 {
-            p += q - vision::estimate(&vision_model, &p);
-        }
-        p
-    };
+    let truth = |q: &[f64]| vision::true_position(&vision_model, &Vector3::new(q[0], q[1], q[2]));
     let (a, b) = (truth(&estimates[0]), truth(&estimates[1]));
     let offset = (vision::estimate(&vision_model, &a) - a).norm();
     assert!(
         offset > 0.02,
         "the vision error should be visible ({offset} m)"
     );
-    let path: vision::Path = Box::new(move |t: f64| {
-        let s = ((t - 0.6) / 1.2).clamp(0.0, 1.0);
-        a + (b - a) * (s * s * (3.0 - 2.0 * s))
-    });
     let _stream = VisionStream::start(
         lab.client.clone(),
         "humanoid",
-        path,
+        vision::slide(a, b),
         30.0,
         Duration::from_secs(10),
     );
@@ -406,16 +325,7 @@ async fn the_humanoid_follows_a_moving_object_and_corrects_the_vision_offset() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn the_arm_throws_onto_in_between_targets_and_the_humanoid_drums() {
     let lab = lab("throw").await;
-    let throws = teach::arm_throwing().unwrap();
-    seed(
-        &lab,
-        "arm-throw",
-        MovementKind::Discrete,
-        joint_names(&models::ThrowingChain::new()),
-        vec!["release_time".into()],
-        &throws,
-    )
-    .await;
+    let throws = seed(&lab, seed::arm_throw).await;
     for (k, q) in in_between(&throws, 3).iter().enumerate() {
         let id = format!("throw-{k}");
         request(&lab, "arm-throw", q, &id, "arm").await;
@@ -431,16 +341,7 @@ async fn the_arm_throws_onto_in_between_targets_and_the_humanoid_drums() {
         );
     }
 
-    let drums = teach::humanoid_drumming().unwrap();
-    seed(
-        &lab,
-        "humanoid-drum",
-        MovementKind::Periodic,
-        joint_names(&models::CbiArm::new()),
-        vec![],
-        &drums,
-    )
-    .await;
+    let drums = seed(&lab, seed::humanoid_drum).await;
     let q = &in_between(&drums, 1)[0];
     request(&lab, "humanoid-drum", q, "drum", "humanoid").await;
     let r = report(&lab, "drum").await;

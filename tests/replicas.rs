@@ -4,22 +4,18 @@
 //! Every request is answered once while the replicas agree on who is alive, and no request is
 //! lost when one replica dies mid-stream.
 
-use dmp::Example;
-use dmplab_generalizer::service::{rendezvous_weight, rendezvous_winner};
+use dmplab_client::Client;
+use dmplab_generalizer::replicas::rendezvous_winner;
 use dmplab_proto::codec::{Format, decode, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1;
-use dmplab_repro::reaching::Reaching;
-use dmplab_service::client::Client;
-use dmplab_service::convert::example_to_wire;
-use dmplab_service::session::loopback_peer;
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Duration;
 use zenoh::Session;
 
 mod common;
-use common::{endpoint, port, tempdir};
+use common::{reaching_batch, reaching_examples, start_generalizer, start_library, tempdir};
 
 /// A peer session listening on a port of its own (peers do not route for each other).
 async fn open(connect: &[String]) -> Session {
@@ -28,56 +24,17 @@ async fn open(connect: &[String]) -> Session {
 
 /// Waits until `count` liveliness tokens of `service` are visible from `session`.
 async fn wait_alive(session: &Session, service: &str, count: usize) {
-    for _ in 0..400 {
-        let replies = session
-            .liveliness()
-            .get(keys::alive(service, "*"))
-            .await
-            .unwrap();
-        let mut seen = 0;
-        while replies.recv_async().await.is_ok() {
-            seen += 1;
-        }
-        if seen >= count {
-            return;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    panic!("{count} {service} tokens never became visible");
+    common::wait_alive_count(session, &keys::alive(service, "*"), count).await;
 }
 
-fn reaching_examples() -> Vec<Example> {
-    Reaching::default().examples().unwrap()
-}
-
-fn batch(task: &str, examples: &[Example]) -> v1::DemonstrationBatch {
-    let names = vec!["shoulder".to_string(), "elbow".to_string()];
-    v1::DemonstrationBatch {
-        task: task.into(),
-        demonstrations: examples
-            .iter()
-            .enumerate()
-            .map(|(k, e)| example_to_wire(task, &format!("d{k:03}"), e, &names))
-            .collect(),
-        config: Some(v1::TaskConfig {
-            kind: v1::MovementKind::Discrete as i32,
-            n_basis: 30,
-            ..Default::default()
-        }),
-        replace_config: false,
-    }
-}
-
+/// A request without the goal model (the answers here are only counted).
 fn request(task: &str, query: &[f64], id: &str) -> v1::GeneralizeRequest {
     v1::GeneralizeRequest {
-        task: task.into(),
-        query: query.to_vec(),
-        request_id: id.into(),
         options: Some(v1::QueryOptions {
             omit_goal_model: true,
             ..Default::default()
         }),
-        ..Default::default()
+        ..common::request(task, query, id)
     }
 }
 
@@ -106,29 +63,18 @@ struct Lab {
 }
 
 async fn lab(name: &str, replicas: usize) -> Lab {
-    let library_endpoint = endpoint(port());
-    let library_session =
-        zenoh::open(loopback_peer(std::slice::from_ref(&library_endpoint), &[]).unwrap())
-            .await
-            .unwrap();
-    let store = Arc::new(dmplab_library::Store::open(&tempdir(name)).unwrap());
-    let library = dmplab_library::serve(library_session.clone(), store, "replicas-library")
-        .await
-        .unwrap();
+    let library = start_library(&tempdir(name), "replicas-library").await;
     let mut started = Vec::new();
     for r in 0..replicas {
-        let session = open(std::slice::from_ref(&library_endpoint)).await;
         let name = format!("gen-{r}");
-        let service = dmplab_generalizer::serve(session.clone(), &name)
-            .await
-            .unwrap();
+        let (service, session) = start_generalizer(&library.endpoint, &name).await;
         started.push(Replica {
             name,
             service,
             session,
         });
     }
-    let client = open(std::slice::from_ref(&library_endpoint)).await;
+    let client = open(std::slice::from_ref(&library.endpoint)).await;
     wait_alive(&client, "library", 1).await;
     wait_alive(&client, "generalizer", replicas).await;
     for r in &started {
@@ -137,15 +83,25 @@ async fn lab(name: &str, replicas: usize) -> Lab {
     // The replicas' watches run a little behind their sessions' view.
     tokio::time::sleep(Duration::from_millis(300)).await;
     Client::new(client.clone())
-        .store(&batch("reach", &reaching_examples()))
+        .store(&reaching_batch("reach", &reaching_examples()))
         .await
         .unwrap();
     Lab {
         client,
         replicas: started,
-        _library: library,
-        _library_session: library_session,
-        library_endpoint,
+        _library: library.service,
+        _library_session: library.session,
+        library_endpoint: library.endpoint,
+    }
+}
+
+/// Builds the reaching model on every replica (a few gets spread over the replicas' shares).
+async fn warm_up(client: &Client) {
+    for k in 0..6 {
+        client
+            .generalize(&request("reach", &query(k), &format!("warm-{k}")))
+            .await
+            .unwrap();
     }
 }
 
@@ -222,47 +178,11 @@ async fn all_replies(session: &Session, r: &v1::GeneralizeRequest) -> Vec<v1::Ge
     out
 }
 
-#[test]
-fn rendezvous_moves_only_the_keys_of_the_replica_that_left() {
-    let three = ["gen-a", "gen-b", "gen-c"];
-    let mut owned = HashMap::<&str, usize>::new();
-    for k in 0..3000 {
-        let key = format!("reach/r{k}");
-        let winner = rendezvous_winner(three, &key).unwrap();
-        *owned.entry(winner).or_default() += 1;
-        let survivors = ["gen-a", "gen-c"];
-        let after = rendezvous_winner(survivors, &key).unwrap();
-        if winner != "gen-b" {
-            assert_eq!(after, winner, "{key} moved although its replica stayed");
-        }
-    }
-    for name in three {
-        let n = owned[name];
-        assert!((800..1200).contains(&n), "{name} owns {n} of 3000 keys");
-    }
-    // Stable across runs, machines and versions (replicas of different builds must agree): a
-    // fixed value (FNV-1a 64 of "gen-a", 0xff, "reach/r0", then the splitmix64 finalizer).
-    assert_eq!(
-        rendezvous_weight("gen-a", "reach/r0"),
-        0xb93a_4f5d_ee39_1b77
-    );
-    assert_ne!(
-        rendezvous_weight("gen-a", "reach/r0"),
-        rendezvous_weight("gen-b", "reach/r0")
-    );
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_request_is_answered_once_by_one_of_three_replicas() {
     let lab = lab("once", 3).await;
     let client = Client::new(lab.client.clone());
-    // Build the model on every replica first (one get per replica's share would be enough).
-    for k in 0..6 {
-        client
-            .generalize(&request("reach", &query(k), &format!("warm-{k}")))
-            .await
-            .unwrap();
-    }
+    warm_up(&client).await;
 
     let answers = Answers::watch(&lab.client, "once-").await;
     let publisher = lab
@@ -316,16 +236,11 @@ async fn every_request_is_answered_once_by_one_of_three_replicas() {
 async fn no_request_is_lost_when_a_replica_dies_mid_stream() {
     let mut lab = lab("dies", 3).await;
     let client = Client::new(lab.client.clone());
-    for k in 0..6 {
-        client
-            .generalize(&request("reach", &query(k), &format!("warm-{k}")))
-            .await
-            .unwrap();
-    }
+    warm_up(&client).await;
     // A task no replica has built a model of yet: requests on it wait for a snapshot and a GPR
     // fit, so the ones of the victim's share are still in flight when it dies.
     client
-        .store(&batch("reach2", &reaching_examples()))
+        .store(&reaching_batch("reach2", &reaching_examples()))
         .await
         .unwrap();
     let answers = Answers::watch(&lab.client, "dies-").await;
@@ -412,10 +327,7 @@ async fn no_request_is_lost_when_a_replica_dies_mid_stream() {
     assert!(duplicates <= 3, "{duplicates} duplicate answers");
 
     // The survivors share the work; a new replica is taken in, and gets are answered once.
-    let session = open(std::slice::from_ref(&lab.library_endpoint)).await;
-    let _newcomer = dmplab_generalizer::serve(session.clone(), "gen-new")
-        .await
-        .unwrap();
+    let _newcomer = start_generalizer(&lab.library_endpoint, "gen-new").await;
     wait_alive(&lab.client, "generalizer", 3).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
     for k in 0..20 {

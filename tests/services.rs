@@ -2,20 +2,21 @@
 //! process (explicit loopback endpoints, multicast scouting off, no scouting delay), clients on
 //! their own sessions; one test spawns the real binary and kills it.
 
-use dmp::{Example, Policy, Primitive, QueryOptions, TaskLibrary};
+use dmp::{Policy, Primitive, QueryOptions, TaskLibrary};
+use dmplab_client::Client;
+use dmplab_common::convert;
 use dmplab_proto::codec::{Format, decode, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode};
-use dmplab_repro::reaching::Reaching;
-use dmplab_service::client::Client;
-use dmplab_service::convert::{self, example_to_wire};
 use std::collections::HashMap;
-use std::sync::Arc;
 use std::time::Duration;
 use zenoh::Session;
 
 mod common;
-use common::{endpoint, open, port, tempdir, wait_alive};
+use common::{
+    endpoint, open, port, reaching_batch, reaching_examples, request, start_generalizer,
+    start_library, tempdir, wait_alive,
+};
 
 /// Library and generalizer on their own sessions; returns (client session, data dir, handles).
 struct Lab {
@@ -29,57 +30,18 @@ struct Lab {
 
 async fn lab(dir: Option<std::path::PathBuf>) -> Lab {
     let dir = dir.unwrap_or_else(|| tempdir("lab"));
-    let lib_ep = endpoint(port());
-    let lib_session = open(std::slice::from_ref(&lib_ep), &[]).await;
-    let store = Arc::new(dmplab_library::Store::open(&dir).unwrap());
-    let library = dmplab_library::serve(lib_session.clone(), store, "test-library")
-        .await
-        .unwrap();
-    let gen_session = open(&[], std::slice::from_ref(&lib_ep)).await;
-    let generalizer = dmplab_generalizer::serve(gen_session.clone(), "test-generalizer")
-        .await
-        .unwrap();
-    let client = open(&[], std::slice::from_ref(&lib_ep)).await;
+    let library = start_library(&dir, "test-library").await;
+    let (generalizer, gen_session) = start_generalizer(&library.endpoint, "test-generalizer").await;
+    let client = open(&[], std::slice::from_ref(&library.endpoint)).await;
     wait_alive(&client, "generalizer", "*").await;
     wait_alive(&client, "library", "*").await;
     Lab {
         client,
-        library,
+        library: library.service,
         _generalizer: generalizer,
-        _sessions: vec![lib_session, gen_session],
+        _sessions: vec![library.session, gen_session],
         dir,
-        library_endpoint: lib_ep,
-    }
-}
-
-fn reaching_examples() -> Vec<Example> {
-    Reaching::default().examples().unwrap()
-}
-
-fn batch(task: &str, examples: &[Example]) -> v1::DemonstrationBatch {
-    let names = vec!["shoulder".to_string(), "elbow".to_string()];
-    v1::DemonstrationBatch {
-        task: task.into(),
-        demonstrations: examples
-            .iter()
-            .enumerate()
-            .map(|(k, e)| example_to_wire(task, &format!("d{k:03}"), e, &names))
-            .collect(),
-        config: Some(v1::TaskConfig {
-            kind: v1::MovementKind::Discrete as i32,
-            n_basis: 30,
-            ..Default::default()
-        }),
-        replace_config: false,
-    }
-}
-
-fn request(task: &str, query: &[f64], id: &str) -> v1::GeneralizeRequest {
-    v1::GeneralizeRequest {
-        task: task.into(),
-        query: query.to_vec(),
-        request_id: id.into(),
-        ..Default::default()
+        library_endpoint: library.endpoint,
     }
 }
 
@@ -92,7 +54,10 @@ async fn end_to_end_policy_equals_in_process_generalization() {
     let lab = lab(None).await;
     let client = Client::new(lab.client.clone());
     let examples = reaching_examples();
-    let ack = client.store(&batch("reach", &examples)).await.unwrap();
+    let ack = client
+        .store(&reaching_batch("reach", &examples))
+        .await
+        .unwrap();
     assert_eq!(ack.ids.len(), 45);
 
     // The same data generalized in process.
@@ -182,7 +147,7 @@ async fn wait_matching(publisher: &zenoh::pubsub::Publisher<'_>) {
 async fn many_clients_many_queries_each_answered_once() {
     let lab = lab(None).await;
     Client::new(lab.client.clone())
-        .store(&batch("reach", &reaching_examples()))
+        .store(&reaching_batch("reach", &reaching_examples()))
         .await
         .unwrap();
     let mut clients = Vec::new();
@@ -267,7 +232,7 @@ async fn bad_input_gets_typed_errors_and_services_keep_serving() {
     let client = Client::new(lab.client.clone());
     let examples = reaching_examples();
     client
-        .store(&batch("reach", &examples[..20]))
+        .store(&reaching_batch("reach", &examples[..20]))
         .await
         .unwrap();
 
@@ -307,7 +272,7 @@ async fn bad_input_gets_typed_errors_and_services_keep_serving() {
     }
 
     // A NaN in a demonstration: rejected with its field, nothing of the batch stored.
-    let mut bad = batch("reach", &examples[20..25]);
+    let mut bad = reaching_batch("reach", &examples[20..25]);
     bad.demonstrations[3].positions[7] = f64::NAN;
     let e = client.store(&bad).await.unwrap_err();
     assert_eq!(code(&e), ErrorCode::InvalidArgument);
@@ -320,19 +285,19 @@ async fn bad_input_gets_typed_errors_and_services_keep_serving() {
     );
 
     // Ragged, wrong DOF count, duplicate query, periodic in a discrete task.
-    let mut ragged = batch("reach", &examples[20..21]);
+    let mut ragged = reaching_batch("reach", &examples[20..21]);
     ragged.demonstrations[0].positions.pop();
     assert_eq!(
         code(&client.store(&ragged).await.unwrap_err()),
         ErrorCode::InvalidArgument
     );
-    let mut dup = batch("reach", &examples[0..1]);
+    let mut dup = reaching_batch("reach", &examples[0..1]);
     dup.demonstrations[0].id = "other".into();
     assert_eq!(
         code(&client.store(&dup).await.unwrap_err()),
         ErrorCode::DuplicateQuery
     );
-    let mut three = batch("reach", &examples[30..31]);
+    let mut three = reaching_batch("reach", &examples[30..31]);
     let d = &mut three.demonstrations[0];
     let n = d.times.len();
     d.dof_names = vec!["a".into(), "b".into(), "c".into()];
@@ -343,7 +308,7 @@ async fn bad_input_gets_typed_errors_and_services_keep_serving() {
         code(&client.store(&three).await.unwrap_err()),
         ErrorCode::Inconsistent
     );
-    let mut periodic = batch("reach", &examples[31..32]);
+    let mut periodic = reaching_batch("reach", &examples[31..32]);
     periodic.demonstrations[0].kind = v1::MovementKind::Periodic as i32;
     periodic.demonstrations[0].frequency = 2.0;
     assert_eq!(
@@ -357,7 +322,9 @@ async fn bad_input_gets_typed_errors_and_services_keep_serving() {
         .declare_subscriber(keys::library_rejected("reach", "nan"))
         .await
         .unwrap();
-    let mut d = batch("reach", &examples[40..41]).demonstrations.remove(0);
+    let mut d = reaching_batch("reach", &examples[40..41])
+        .demonstrations
+        .remove(0);
     d.id = "nan".into();
     d.query[0] = f64::NAN;
     let publisher = lab
@@ -428,7 +395,7 @@ async fn generalizer_picks_up_a_library_change_and_the_library_survives_a_restar
         let lab = lab(Some(dir.clone())).await;
         let client = Client::new(lab.client.clone());
         let ack = client
-            .store(&batch("reach", &examples[..30]))
+            .store(&reaching_batch("reach", &examples[..30]))
             .await
             .unwrap();
         let p = client
@@ -437,7 +404,7 @@ async fn generalizer_picks_up_a_library_change_and_the_library_survives_a_restar
             .unwrap();
         assert_eq!(p.provenance.unwrap().library_version, ack.version);
         // Add the rest: the next query uses the new version.
-        let mut rest = batch("reach", &examples[30..]);
+        let mut rest = reaching_batch("reach", &examples[30..]);
         for (k, d) in rest.demonstrations.iter_mut().enumerate() {
             d.id = format!("late{k:02}");
         }
@@ -506,7 +473,7 @@ fn sigkill_during_bulk_import_keeps_every_acknowledged_example() {
         // further stores are in flight.
         let mut pending = Vec::new();
         for (k, e) in examples.iter().enumerate() {
-            let mut b = batch("bulk", std::slice::from_ref(e));
+            let mut b = reaching_batch("bulk", std::slice::from_ref(e));
             b.demonstrations[0].id = format!("e{k:03}");
             let c = client.clone();
             pending.push(tokio::spawn(async move { c.store(&b).await }));
@@ -634,7 +601,9 @@ async fn json_clients_get_json_without_nan() {
     let lab = lab(None).await;
     let examples = reaching_examples();
     let json = Client::new(lab.client.clone()).with_format(Format::Json);
-    json.store(&batch("reach", &examples)).await.unwrap();
+    json.store(&reaching_batch("reach", &examples))
+        .await
+        .unwrap();
     let mut r = request("reach", &[0.33, 0.05], "j1");
     r.options = Some(v1::QueryOptions {
         skip_variance: true,

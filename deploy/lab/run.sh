@@ -8,7 +8,7 @@
 #   host A 10.77.0.11  router, library, importer (seeding and imports)
 #   host B 10.77.0.12  router (also the robot PC's), two generalizer replicas
 #   host C 10.77.0.13  the robot PC: agents arm, hoap and humanoid; no router (they use B's)
-#   host D 10.77.0.14  router, a client: dmplab robots-demo, queries, benchmarks
+#   host D 10.77.0.14  router, a client: dmplab tour (robots), queries, benchmarks
 #
 # Then it checks, printing PASS or FAIL for each: the robot PC holds only its agents' secrets
 # and every secret is readable by its own role's user only; every robot completes its queries
@@ -338,11 +338,11 @@ alive d 'dmplab/alive/generalizer/*' 2 && alive d 'dmplab/alive/agent/*' 3 || {
 client() { on d $(run_as client) "$(bin d dmplab)" "$@"; } # client ARGS...: dmplab on D as the client
 
 # --- 1. the robot demo across the hosts --------------------------------------------------------
-say "robots-demo on host D"
-client robots-demo -c "$(cfg d client)" >"$work/log/robots-demo.log" 2>&1
+say "the robot tour on host D"
+client tour --part robots -c "$(cfg d client)" >"$work/log/tour.log" 2>&1
 rc=$?
-sed 's/^/  /' "$work/log/robots-demo.log" | grep -v '^  $'
-verdict $rc "every robot completes its queries through the routers (robots-demo from D: generalizers on B, agents on C through B's router, library on A)"
+sed 's/^/  /' "$work/log/tour.log" | grep -v '^  $'
+verdict $rc "every robot completes its queries through the routers (tour --part robots from D: generalizers on B, agents on C through B's router, library on A)"
 
 # --- latency and throughput through the routers (D -> B, library on A) ---------------------------
 bench_cmd="dmplab query reaching 0.35 -0.05 -c client.json5"

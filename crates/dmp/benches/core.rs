@@ -1,7 +1,8 @@
-//! The DMP core (issue 2): one-shot fit, whole rollouts and the servo-tick stepper.
+//! The DMP core: one-shot fit, whole rollouts and the servo-tick stepper.
 //!
-//! The demonstration is the one of the core tests: a 7-DOF minimum-jerk movement, 1000 samples
-//! over 1 s with analytic velocities and accelerations, fitted with N = 50 (eqs 3-6). Rollouts
+//! The demonstration is the one of the core tests (`fixtures/min_jerk_demo.rs`, which the peer
+//! comparison in benches/compare times too): a 7-DOF minimum-jerk movement, 1000 samples over
+//! 1 s with analytic velocities and accelerations, fitted with N = 50 (eqs 3-6). Rollouts
 //! integrate that DMP on the sample grid (999 steps of 1/999 s would be the test; here exactly
 //! 1000 steps of 1 ms) with each integrator. The servo step moves the goal at every tick, as
 //! Section III-C does from vision. A counting allocator shows what allocates.
@@ -10,7 +11,7 @@
 
 use divan::counter::ItemsCount;
 use divan::{AllocProfiler, Bencher, black_box};
-use dmp::{DiscreteDmp, Gains, Integrator, StartState, Stepper, Trajectory, fit_discrete, rollout};
+use dmp::{DiscreteDmp, Gains, Integrator, StartState, Stepper, fit_discrete, rollout};
 
 #[global_allocator]
 static ALLOC: AllocProfiler = AllocProfiler::system();
@@ -19,35 +20,14 @@ fn main() {
     divan::main();
 }
 
-const DOFS: usize = 7;
-const SAMPLES: usize = 1000;
+#[path = "fixtures/min_jerk_demo.rs"]
+mod min_jerk_demo;
+use min_jerk_demo::{DOFS, SAMPLES, demonstration, goal, start};
+
 const N_BASIS: usize = 50;
 const STEPS: usize = 1000;
 const DT: f64 = 0.001;
 const INTEGRATORS: [Integrator; 3] = [Integrator::Abm4, Integrator::Rk4, Integrator::Euler];
-
-fn start() -> Vec<f64> {
-    (0..DOFS).map(|d| 0.1 * d as f64 - 0.3).collect()
-}
-
-/// The 7-DOF, 1000-sample, 1 s minimum-jerk demonstration of the core tests.
-fn demonstration() -> Trajectory {
-    let y0 = start();
-    let g: Vec<f64> = (0..DOFS).map(|d| (d as f64 * 0.7).sin() + 0.5).collect();
-    let times: Vec<f64> = (0..SAMPLES)
-        .map(|j| j as f64 / (SAMPLES - 1) as f64)
-        .collect();
-    let (mut p, mut v, mut a) = (vec![], vec![], vec![]);
-    for &t in &times {
-        for d in 0..DOFS {
-            let (pp, vv, aa) = dmp::minimum_jerk(y0[d], g[d], 1.0, t);
-            p.push(pp);
-            v.push(vv);
-            a.push(aa);
-        }
-    }
-    Trajectory::new(times, DOFS, p, v, a).expect("valid demonstration")
-}
 
 fn fitted() -> DiscreteDmp {
     fit_discrete(&demonstration(), N_BASIS, Gains::default()).expect("the demonstration fits")
@@ -89,7 +69,7 @@ fn stepper_loop_7dof_1000_steps(bencher: Bencher, integrator: Integrator) {
 
 /// A goal that moves at every tick (Section III-C: the target tracked by vision).
 fn moving_goals() -> Vec<[f64; DOFS]> {
-    let g: Vec<f64> = (0..DOFS).map(|d| (d as f64 * 0.7).sin() + 0.5).collect();
+    let g = goal();
     (0..STEPS)
         .map(|k| {
             let t = k as f64 * DT;
@@ -234,7 +214,7 @@ fn zz_active_row_width() {
 }
 
 /// The reproduction error of the fitted demonstration, rolled out on its own sample grid (999
-/// steps of 1/999 s, as `dmplab demo` and the core test do): mean and max joint error over the
+/// steps of 1/999 s, as `dmplab repro one-shot` and the core test do): mean and max joint error over the
 /// 7 DOFs and 1000 samples (printed once, outside the timings).
 #[divan::bench(sample_count = 1, sample_size = 1)]
 fn zz_reproduction_error() {

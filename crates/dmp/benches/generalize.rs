@@ -1,9 +1,10 @@
-//! Generalization from a demonstration library (issue 3, Section II-B to II-D).
+//! Generalization from a demonstration library (Section II-B to II-D).
 //!
 //! Discrete: 25 examples on a 5 x 5 grid of 2-D queries q in [0.2, 0.6] x [-0.2, 0.2] (spacing
 //! 0.1), 7 DOF, 500 samples each, N = 30, default bandwidth c = 2.2. Example k is a minimum-jerk
 //! reach to a goal g(q_k) over a duration T(q_k), plus a q-dependent bump per DOF, so shape,
-//! goal and duration all vary smoothly with q. Queries are at an in-between point.
+//! goal and duration all vary smoothly with q. Queries are at an in-between point. The library
+//! is `fixtures/grid_library.rs`, which the peer comparison (benches/compare) times too.
 //!
 //! Periodic: the 10-example figure-8 library of the reproduction (Section III-F), here in the
 //! Cartesian plane (2 DOF): `x = 0.3 + 0.2 cos(Omega t)`, `y = 0.4 + A sin(2 Omega t)`,
@@ -28,70 +29,9 @@ fn main() {
     divan::main();
 }
 
-const DOFS: usize = 7;
-const SAMPLES: usize = 500;
-const N_DISCRETE: usize = 30;
-/// An in-between query: not on a grid line in either coordinate.
-const QUERY: [f64; 2] = [0.37, 0.04];
-
-/// Position, velocity and acceleration of example movement `d` of the query `q` at time `t`.
-fn discrete_sample(q: [f64; 2], d: usize, big_t: f64, t: f64) -> (f64, f64, f64) {
-    let df = d as f64;
-    let y0 = 0.1 * df - 0.3;
-    let g = 0.4 * (df + 2.0 * q[0]).sin() + 0.6 * q[1] * (0.5 * df).cos() + 0.2;
-    let b = 0.15 * (1.3 * df + 4.0 * q[0]).cos() * (1.0 + 2.0 * q[1]);
-    let u = (t / big_t).clamp(0.0, 1.0);
-    // Minimum-jerk profile p(u) and a bump h(u) = 64 u^3 (1-u)^3, both with zero velocity and
-    // acceleration at the ends.
-    let p = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
-    let pd = 30.0 * u * u * (1.0 - u) * (1.0 - u);
-    let pdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u);
-    let w = u * (1.0 - u);
-    let h = 64.0 * w * w * w;
-    let hd = 192.0 * w * w * (1.0 - 2.0 * u);
-    // d/du [w^2 (1 - 2u)] = 2 w (1 - 2u)^2 - 2 w^2
-    let hdd = 192.0 * (2.0 * w * (1.0 - 2.0 * u) * (1.0 - 2.0 * u) - 2.0 * w * w);
-    (
-        y0 + (g - y0) * p + b * h,
-        ((g - y0) * pd + b * hd) / big_t,
-        ((g - y0) * pdd + b * hdd) / (big_t * big_t),
-    )
-}
-
-fn discrete_example(q: [f64; 2]) -> Example {
-    let big_t = 0.8 + 0.5 * q[0] - 0.3 * q[1];
-    let times: Vec<f64> = (0..SAMPLES)
-        .map(|j| j as f64 * big_t / (SAMPLES - 1) as f64)
-        .collect();
-    let (mut p, mut v, mut a) = (vec![], vec![], vec![]);
-    for &t in &times {
-        for d in 0..DOFS {
-            let (pp, vv, aa) = discrete_sample(q, d, big_t, t);
-            p.push(pp);
-            v.push(vv);
-            a.push(aa);
-        }
-    }
-    Example {
-        query: q.to_vec(),
-        trajectory: Trajectory::new(times, DOFS, p, v, a).expect("valid example"),
-        periodic: None,
-        extras: vec![],
-    }
-}
-
-fn discrete_examples() -> Vec<Example> {
-    let mut out = Vec::with_capacity(25);
-    for i in 0..5 {
-        for j in 0..5 {
-            out.push(discrete_example([
-                0.2 + 0.1 * i as f64,
-                -0.2 + 0.1 * j as f64,
-            ]));
-        }
-    }
-    out
-}
+#[path = "fixtures/grid_library.rs"]
+mod grid_library;
+use grid_library::{DOFS, N_BASIS as N_DISCRETE, QUERY, SAMPLES, discrete_examples};
 
 static DISCRETE: LazyLock<TaskLibrary> = LazyLock::new(|| {
     TaskLibrary::new(discrete_examples(), LibraryConfig::discrete(N_DISCRETE))

@@ -9,12 +9,12 @@ use dmplab_agents::RobotKind;
 use dmplab_agents::backend::JointState;
 use dmplab_agents::plan::{self, Robot};
 use dmplab_agents::servo::Execution;
+use dmplab_common::convert::{self, PolicyContext, example_to_wire};
+use dmplab_generalizer::TaskModel;
 use dmplab_proto::codec::Format;
 use dmplab_proto::v1::{self, MovementKind};
 use dmplab_robots::vision::StereoVision;
 use dmplab_robots::{Kinematics, models, teach};
-use dmplab_service::convert::{self, PolicyContext, example_to_wire};
-use dmplab_service::task_model::TaskModel;
 use std::sync::OnceLock;
 use std::time::Instant;
 

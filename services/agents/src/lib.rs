@@ -1,4 +1,4 @@
-//! Robot agents (issue 6): each drives one robot behind a [`backend::Backend`] (a simulated
+//! Robot agents: each drives one robot behind a [`backend::Backend`] (a simulated
 //! one here, a real driver later), executes the DMP policies published on its trajectory key
 //! with the core's ABM stepper at the servo rate, and publishes execution feedback and a final
 //! report per request.
@@ -6,17 +6,17 @@
 //! Module map: `robot` (which robot: model, servo rate, settings), `backend` (the driver trait
 //! and the simulated robot), `plan` (validation of a received policy, off the servo thread),
 //! `servo` (the real-time loop, stepping a `dmp::PolicyStepper`), `evaluate` (task
-//! outcomes: reach error, ball landing, drum height), `vision` (the humanoid's simulated stereo
-//! vision publishing target updates), `service` (the Zenoh shell).
+//! outcomes: reach error, ball landing, drum height), `service` (the Zenoh shell; it embeds the
+//! generalizer's task-model cache to re-generalize on the robot). The simulated vision stream
+//! that feeds the humanoid target updates and the collection of execution reports are on the
+//! client side, in `dmplab-client`.
 
 pub mod backend;
 pub mod evaluate;
 pub mod plan;
-pub mod reports;
 pub mod robot;
 pub mod service;
 pub mod servo;
-pub mod vision;
 
 pub use backend::{Backend, JointState, SimRobot};
 pub use robot::{AgentSettings, RobotKind};

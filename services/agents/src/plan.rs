@@ -13,11 +13,11 @@ use dmp::{
     Boundary, GpMean, Integrator, PeriodicDmp, Policy, PolicyStepper, Primitive, Quintic,
     StartState,
 };
+use dmplab_common::convert;
+use dmplab_common::wire::error;
 use dmplab_proto::codec::Format;
 use dmplab_proto::v1::{self, ErrorCode};
 use dmplab_robots::{JointLimit, Kinematics};
-use dmplab_service::convert;
-use dmplab_service::wire::error;
 use std::time::Instant;
 
 /// A validated policy, ready for the servo thread.
@@ -473,8 +473,8 @@ mod tests {
     use super::*;
     use crate::robot::RobotKind;
     use dmp::{Gains, Trajectory, fit_discrete, minimum_jerk};
+    use dmplab_common::convert::PolicyContext;
     use dmplab_robots::models::{HOAP_START, Hoap3Reach};
-    use dmplab_service::convert::PolicyContext;
 
     /// A 1.5 s minimum-jerk reach of HOAP's four joints from its start posture, as a wire policy.
     fn reach(goal: [f64; 4], tau: f64) -> v1::Policy {

@@ -6,8 +6,9 @@
 //! - `dmplab/robots/<id>/target` (TargetUpdate): the new query goes to the servo thread, which
 //!   moves the goal through the policy's GPR goal model at the next tick (no round trip). When
 //!   the query has moved far from the one the running weights were generalized for, the agent
-//!   re-generalizes w itself from the task's library (fetched once per library version) and
-//!   swaps them in (Section III-C, extended as issue 6 asks).
+//!   re-generalizes w itself from the task's model (the generalizer's model cache, embedded here:
+//!   fetched once per library version) and swaps them in (Section III-C updates the goal only;
+//!   re-generalizing the weights as well goes beyond it).
 //! - `dmplab/robots/<id>/feedback` (ExecutionFeedback, ~50 Hz) and `.../report`
 //!   (ExecutionReport, one per request), in the format the policy came in.
 
@@ -15,14 +16,15 @@ use crate::backend::{Backend, JointState, SimRobot};
 use crate::plan::{self, Rejection, Robot};
 use crate::robot::{AgentSettings, RobotKind};
 use crate::servo::{Command, Event, Servo, Snapshot};
+use dmplab_client::Client;
+use dmplab_common::payload;
+use dmplab_common::wire::{self, malformed};
+use dmplab_generalizer::model::{ModelCache, follow_changes};
 use dmplab_proto::codec::{Format, decode, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ExecutionStatus};
 use dmplab_robots::Kinematics;
 use dmplab_robots::nalgebra::Vector3;
-use dmplab_service::client::Client;
-use dmplab_service::task_model::{ModelCache, follow_changes};
-use dmplab_service::wire::{self, malformed};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -181,7 +183,7 @@ pub async fn serve_with(
                 };
                 if let Err(e) = session
                     .put(key.as_str(), bytes)
-                    .encoding(wire::encoding(format))
+                    .encoding(payload::encoding(format))
                     .await
                 {
                     warn!(key, error = %e, "publish failed");
@@ -201,7 +203,7 @@ pub async fn serve_with(
             while let Ok(sample) = trajectories.recv_async().await {
                 let received = Instant::now();
                 let (format, decoded) =
-                    wire::decode_payload::<v1::Policy>(sample.encoding(), Some(sample.payload()));
+                    payload::decode::<v1::Policy>(sample.encoding(), Some(sample.payload()));
                 match decoded {
                     Err(e) => shared.reject("", "", format, malformed(&e), None),
                     Ok(policy) => shared.clone().accept(policy, format, received).await,
@@ -220,7 +222,7 @@ pub async fn serve_with(
         tasks.push(tokio::spawn(async move {
             while let Ok(sample) = targets.recv_async().await {
                 let bytes = sample.payload().to_bytes();
-                let format = wire::format_of(sample.encoding(), &bytes);
+                let format = payload::format_of(sample.encoding(), &bytes);
                 match decode::<v1::TargetUpdate>(format, &bytes) {
                     Ok(update) => shared.clone().target(update),
                     Err(e) => warn!(error = %e, "undecodable target update"),
@@ -294,7 +296,7 @@ impl Shared {
                 &request_id,
                 &task,
                 format,
-                dmplab_service::wire::error(
+                wire::error(
                     v1::ErrorCode::Internal,
                     format!("validating the policy failed: {e}"),
                     "",
@@ -408,7 +410,7 @@ impl Shared {
             Ok::<_, v1::Error>((weights, us, query))
         })
         .await
-        .map_err(|e| dmplab_service::wire::error(v1::ErrorCode::Internal, e.to_string(), ""))??;
+        .map_err(|e| wire::error(v1::ErrorCode::Internal, e.to_string(), ""))??;
         self.send(Command::Weights {
             request_id,
             query,

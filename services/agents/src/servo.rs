@@ -259,7 +259,7 @@ impl Servo {
         let mut r = self.report(plan, state);
         r.status = ExecutionStatus::Rejected as i32;
         r.message = message.to_string();
-        r.error = Some(dmplab_service::wire::error(
+        r.error = Some(dmplab_common::wire::error(
             v1::ErrorCode::InvalidArgument,
             message,
             "policy",

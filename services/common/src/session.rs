@@ -62,6 +62,32 @@ pub fn loopback_peer(listen: &[String], connect: &[String]) -> Result<zenoh::Con
     Ok(config)
 }
 
+/// The endpoints `config` listens on (`listen/endpoints`; when it lists them per mode, those of
+/// its mode, peer by default), e.g. to tell users where to connect.
+pub fn listen_endpoints(config: &zenoh::Config) -> Vec<String> {
+    use serde_json::Value;
+    let get = |key: &str| {
+        config
+            .get_json(key)
+            .ok()
+            .and_then(|j| serde_json::from_str::<Value>(&j).ok())
+    };
+    let mode = get("mode")
+        .and_then(|m| m.as_str().map(str::to_string))
+        .unwrap_or_else(|| "peer".into());
+    let list = match get("listen/endpoints") {
+        Some(Value::Object(per_mode)) => per_mode.get(&mode).cloned(),
+        other => other,
+    };
+    match list {
+        Some(Value::Array(items)) => items
+            .iter()
+            .filter_map(|v| v.as_str().map(str::to_string))
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
 fn json<T: serde::Serialize + ?Sized>(value: &T) -> String {
     serde_json::to_string(value).unwrap_or_default()
 }
@@ -93,5 +119,28 @@ mod tests {
                 .contains("tcp/127.0.0.1:7447")
         );
         assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
+    }
+
+    #[test]
+    fn listen_endpoints_are_the_flags_or_the_list_of_the_mode() {
+        let args = SessionArgs {
+            listen: vec!["tcp/127.0.0.1:17547".into(), "tcp/[::1]:17548".into()],
+            ..SessionArgs::default()
+        };
+        assert_eq!(
+            listen_endpoints(&args.to_config().unwrap()),
+            ["tcp/127.0.0.1:17547", "tcp/[::1]:17548"]
+        );
+        // Per-mode lists: the one of the session's mode.
+        let mut config = zenoh::Config::default();
+        insert(
+            &mut config,
+            "listen/endpoints",
+            r#"{ router: ["tcp/[::]:7447"], peer: ["tcp/[::]:0"], client: [] }"#,
+        )
+        .unwrap();
+        assert_eq!(listen_endpoints(&config), ["tcp/[::]:0"]);
+        insert(&mut config, "mode", "\"router\"").unwrap();
+        assert_eq!(listen_endpoints(&config), ["tcp/[::]:7447"]);
     }
 }

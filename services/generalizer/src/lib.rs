@@ -6,10 +6,16 @@
 //! Requests arrive by put on `dmplab/generalizer/<task>/query` (answered on
 //! `dmplab/policies/<task>/<request-id>`, and on the robot's trajectory key when the request names
 //! a robot) and by get on the same key (answered in the reply). Each request runs in its own
-//! task; model builds and queries run on the blocking pool, so a slow build never delays queries
-//! of other tasks and many queries are served in parallel.
+//! task; model builds and large libraries' queries run on the blocking pool, so a slow build
+//! never delays queries of other tasks and many queries are served in parallel.
+//!
+//! Module map: `model` (task models and their cache, which the robot agents embed too),
+//! `replicas` (which replica answers a request, and taking over from one that died), `service`
+//! (the Zenoh shell).
 
+pub mod model;
+pub mod replicas;
 pub mod service;
 
-pub use dmplab_service::task_model::{ModelCache, TaskModel};
+pub use model::{ModelCache, TaskModel, follow_changes};
 pub use service::{GeneralizerService, serve};

@@ -1,27 +1,20 @@
-//! The generalizer's Zenoh shell.
-//!
-//! **Replicas.** Several generalizers may serve the same key space. Each watches the liveliness
-//! tokens `dmplab/alive/generalizer/*` and answers a request (put or get) only if it wins the
-//! rendezvous (highest-random-weight) hash of the request over the live instances it sees, so
-//! under normal operation every request is answered once. A put request that another replica
-//! won is remembered until its answer shows up on `dmplab/policies/...`; if that replica's token
-//! disappears first, the request is re-hashed over the survivors and the new winner answers it.
-//! A get whose winner dies is retried by the client (same request id). Answers are deterministic
-//! for a library version, so a duplicate (possible only while the replicas' views differ, e.g.
-//! just after one starts) carries the same request id and the same policy. See
-//! docs/ARCHITECTURE.md ("Replicas").
+//! The generalizer's Zenoh shell: requests in (put and get on `dmplab/generalizer/<task>/query`),
+//! policies out, answered from the task models of [`crate::model`] by the replica that
+//! [`crate::replicas`] names; the liveliness tokens of the replicas and the answers of the others
+//! watched to keep that view current.
 
+use crate::model::{ModelCache, follow_changes};
+use crate::replicas::{Replicas, payload_route_key, route_key};
+use dmplab_client::Client;
+use dmplab_common::convert::{self, PolicyContext};
+use dmplab_common::payload;
+use dmplab_common::wire::{error, malformed};
 use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode};
-use dmplab_service::client::Client;
-use dmplab_service::convert::{self, PolicyContext};
-use dmplab_service::task_model::{ModelCache, follow_changes};
-use dmplab_service::wire::{self, decode_payload, error, malformed};
-use std::collections::{BTreeSet, HashMap, HashSet};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tracing::{debug, info, warn};
+use tracing::{info, warn};
 use zenoh::Session;
 use zenoh::sample::{Sample, SampleKind};
 
@@ -163,7 +156,7 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
                     let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
                     let encoding = query.encoding().cloned().unwrap_or_default();
                     let (format, decoded) =
-                        decode_payload::<v1::GeneralizeRequest>(&encoding, query.payload());
+                        payload::decode::<v1::GeneralizeRequest>(&encoding, query.payload());
                     let route = match &decoded {
                         Ok(r) if !r.request_id.is_empty() => route_key(&task, &r.request_id),
                         _ => payload_route_key(
@@ -197,7 +190,7 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
                     }
                     if let Err(e) = query
                         .reply(query.key_expr().clone(), encode(format, &reply))
-                        .encoding(wire::encoding(format))
+                        .encoding(payload::encoding(format))
                         .await
                     {
                         warn!(key, error = %e, "reply failed");
@@ -223,211 +216,8 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
     })
 }
 
-/// How long a put request left to another replica is remembered (for a take-over should that
-/// replica die before answering), and how long a seen answer is remembered.
-const PENDING_TTL: Duration = Duration::from_secs(60);
-
 /// Time given to answers already in flight from a replica whose token just disappeared.
 const TAKE_OVER_GRACE: Duration = Duration::from_millis(250);
-
-/// The string hashed to pick the replica of a request with an id.
-fn route_key(task: &str, request_id: &str) -> String {
-    format!("{task}/{request_id}")
-}
-
-/// The string hashed for a request without a (decodable) id: its key and payload.
-fn payload_route_key(key: &str, payload: &[u8]) -> String {
-    format!("{key}#{:016x}", fnv1a(&[payload]))
-}
-
-/// 64-bit FNV-1a over the concatenated parts: stable across processes, machines and versions
-/// (unlike std's randomly keyed hasher), which the replicas rely on to agree.
-fn fnv1a(parts: &[&[u8]]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for part in parts {
-        for &b in *part {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    h
-}
-
-/// The rendezvous weight of `instance` for `key`: FNV-1a of both, passed through the splitmix64
-/// finalizer so nearby names and ids give unrelated weights.
-pub fn rendezvous_weight(instance: &str, key: &str) -> u64 {
-    let mut z = fnv1a(&[instance.as_bytes(), &[0xff], key.as_bytes()]);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
-/// The instance among `live` that answers `key`: the highest weight (ties: the greater name).
-pub fn rendezvous_winner<'a>(
-    live: impl IntoIterator<Item = &'a str>,
-    key: &str,
-) -> Option<&'a str> {
-    live.into_iter()
-        .max_by_key(|name| (rendezvous_weight(name, key), *name))
-}
-
-/// A put request this replica did not win, kept until its answer is seen.
-struct Pending {
-    winner: String,
-    sample: Sample,
-    at: Instant,
-}
-
-#[derive(Default)]
-struct View {
-    /// The live generalizer instances, this one included.
-    live: BTreeSet<String>,
-    /// Instances whose token disappeared (so a late liveliness-query reply cannot revive them).
-    gone: HashSet<String>,
-    /// Put requests won by another replica and not answered yet, by route key.
-    pending: HashMap<String, Pending>,
-    /// Route keys whose answer was seen, with when.
-    answered: HashMap<String, Instant>,
-    last_prune: Option<Instant>,
-}
-
-impl View {
-    /// Forgets entries older than [`PENDING_TTL`] (at most once a second); returns now.
-    fn prune(&mut self) -> Instant {
-        let now = Instant::now();
-        if self
-            .last_prune
-            .is_none_or(|t| now - t > Duration::from_secs(1))
-        {
-            self.pending.retain(|_, p| now - p.at < PENDING_TTL);
-            self.answered.retain(|_, t| now - *t < PENDING_TTL);
-            self.last_prune = Some(now);
-        }
-        now
-    }
-}
-
-/// This replica's view of the others.
-struct Replicas {
-    me: String,
-    view: Mutex<View>,
-}
-
-impl Replicas {
-    fn new(me: &str) -> Self {
-        let mut view = View::default();
-        view.live.insert(me.to_string());
-        Self {
-            me: me.to_string(),
-            view: Mutex::new(view),
-        }
-    }
-
-    fn lock(&self) -> std::sync::MutexGuard<'_, View> {
-        self.view.lock().unwrap_or_else(|p| p.into_inner())
-    }
-
-    fn count(&self) -> usize {
-        self.lock().live.len()
-    }
-
-    /// A token appeared.
-    fn joined(&self, name: &str) {
-        let mut v = self.lock();
-        v.gone.remove(name);
-        if v.live.insert(name.to_string()) {
-            debug!(
-                replica = name,
-                live = v.live.len(),
-                "generalizer replica joined"
-            );
-        }
-    }
-
-    /// A liveliness-query reply: counts unless the token already disappeared.
-    fn found(&self, name: &str) {
-        let mut v = self.lock();
-        if !v.gone.contains(name) {
-            v.live.insert(name.to_string());
-        }
-    }
-
-    /// A token disappeared; true if it was another live replica.
-    fn left(&self, name: &str) -> bool {
-        if name == self.me {
-            return false;
-        }
-        let mut v = self.lock();
-        v.gone.insert(name.to_string());
-        let was = v.live.remove(name);
-        if was {
-            info!(
-                replica = name,
-                live = v.live.len(),
-                "generalizer replica left"
-            );
-        }
-        was
-    }
-
-    fn winner(&self, key: &str) -> String {
-        let v = self.lock();
-        rendezvous_winner(v.live.iter().map(String::as_str), key)
-            .unwrap_or(&self.me)
-            .to_string()
-    }
-
-    fn wins(&self, key: &str) -> bool {
-        self.winner(key) == self.me
-    }
-
-    /// Remembers a put request `winner` is to answer (unless its answer was already seen).
-    fn defer(&self, key: String, winner: String, sample: Sample) {
-        let mut v = self.lock();
-        let now = v.prune();
-        if !v.answered.contains_key(&key) {
-            v.pending.insert(
-                key,
-                Pending {
-                    winner,
-                    sample,
-                    at: now,
-                },
-            );
-        }
-    }
-
-    fn answered(&self, key: &str) {
-        let mut v = self.lock();
-        let now = v.prune();
-        v.pending.remove(key);
-        v.answered.insert(key.to_string(), now);
-    }
-
-    /// The pending requests `dead` was to answer that now fall to this replica; the others are
-    /// handed to their new winner (in case it dies too).
-    fn inherit(&self, dead: &str) -> Vec<Sample> {
-        let mut v = self.lock();
-        let View { live, pending, .. } = &mut *v;
-        let mut mine = Vec::new();
-        pending.retain(|key, p| {
-            if p.winner != dead {
-                return true;
-            }
-            let winner = rendezvous_winner(live.iter().map(String::as_str), key)
-                .unwrap_or(&self.me)
-                .to_string();
-            if winner == self.me {
-                mine.push(p.sample.clone());
-                false
-            } else {
-                p.winner = winner;
-                true
-            }
-        });
-        mine
-    }
-}
 
 /// Libraries up to this many examples are generalized on the async worker that received the
 /// request: their queries cost tens of microseconds (`compute_time_us` of every policy; about
@@ -448,7 +238,7 @@ impl Shared {
         let key = sample.key_expr().as_str().to_string();
         let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
         let (format, decoded) =
-            decode_payload::<v1::GeneralizeRequest>(sample.encoding(), Some(sample.payload()));
+            payload::decode::<v1::GeneralizeRequest>(sample.encoding(), Some(sample.payload()));
         let id_ok =
             matches!(&decoded, Ok(r) if keys::check_id("request_id", &r.request_id).is_ok());
         let route = match &decoded {
@@ -519,7 +309,7 @@ impl Shared {
         if let Err(e) = self
             .session
             .put(key, encode(format, message))
-            .encoding(wire::encoding(format))
+            .encoding(payload::encoding(format))
             .await
         {
             warn!(key, error = %e, "publish failed");

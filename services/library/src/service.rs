@@ -3,10 +3,11 @@
 //! Zenoh's threads or the async workers.
 
 use crate::store::Store;
+use dmplab_common::payload;
+use dmplab_common::wire::{error, malformed};
 use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode};
-use dmplab_service::wire::{self, decode_payload, error, malformed};
 use std::sync::Arc;
 use tracing::{info, warn};
 use zenoh::Session;
@@ -66,7 +67,7 @@ pub async fn serve(
                     keys::chunk(&key, 4).unwrap_or_default().to_string(),
                 );
                 let (format, decoded) =
-                    decode_payload::<v1::Demonstration>(sample.encoding(), Some(sample.payload()));
+                    payload::decode::<v1::Demonstration>(sample.encoding(), Some(sample.payload()));
                 let store = store.clone();
                 let session = session.clone();
                 tokio::spawn(async move {
@@ -158,7 +159,7 @@ async fn put<M: prost::Message + serde::Serialize>(
 ) {
     if let Err(e) = session
         .put(key, encode(format, message))
-        .encoding(wire::encoding(format))
+        .encoding(payload::encoding(format))
         .await
     {
         warn!(key, error = %e, "publish failed");
@@ -183,7 +184,7 @@ async fn publish_changed(session: &Session, task: &str, version: u64, deleted: b
 async fn reply<M: prost::Message + serde::Serialize>(query: &Query, format: Format, message: &M) {
     if let Err(e) = query
         .reply(query.key_expr().clone(), encode(format, message))
-        .encoding(wire::encoding(format))
+        .encoding(payload::encoding(format))
         .await
     {
         warn!(key = %query.key_expr(), error = %e, "reply failed");
@@ -198,7 +199,7 @@ async fn handle(session: &Session, store: &Arc<Store>, query: Query) {
         let list = tokio::task::spawn_blocking(move || store.tasks())
             .await
             .unwrap_or_default();
-        let format = wire::reply_format(&query);
+        let format = payload::reply_format(&query);
         reply(&query, format, &list).await;
         return;
     }
@@ -208,7 +209,7 @@ async fn handle(session: &Session, store: &Arc<Store>, query: Query) {
     match verb.as_str() {
         "store" => {
             let (format, decoded) =
-                decode_payload::<v1::DemonstrationBatch>(&encoding, query.payload());
+                payload::decode::<v1::DemonstrationBatch>(&encoding, query.payload());
             let result = match decoded {
                 Err(e) => Err(malformed(&e)),
                 Ok(batch) => {
@@ -222,7 +223,8 @@ async fn handle(session: &Session, store: &Arc<Store>, query: Query) {
             reply(&query, format, &store_reply(result)).await;
         }
         "delete" => {
-            let (format, decoded) = decode_payload::<v1::DeleteRequest>(&encoding, query.payload());
+            let (format, decoded) =
+                payload::decode::<v1::DeleteRequest>(&encoding, query.payload());
             let whole_task = decoded.as_ref().is_ok_and(|r| r.all);
             let result = match decoded {
                 Err(e) => Err(malformed(&e)),
@@ -242,12 +244,12 @@ async fn handle(session: &Session, store: &Arc<Store>, query: Query) {
                 let store = store.clone();
                 let t = task.clone();
                 (
-                    wire::reply_format(&query),
+                    payload::reply_format(&query),
                     blocking(move || store.config(&t)).await,
                 )
             } else {
                 let (format, decoded) =
-                    decode_payload::<v1::TaskConfig>(&encoding, query.payload());
+                    payload::decode::<v1::TaskConfig>(&encoding, query.payload());
                 let result = match decoded {
                     Err(e) => Err(malformed(&e)),
                     Ok(config) => {
@@ -271,7 +273,7 @@ async fn handle(session: &Session, store: &Arc<Store>, query: Query) {
             reply(&query, format, &message).await;
         }
         "examples" => {
-            let format = wire::reply_format(&query);
+            let format = payload::reply_format(&query);
             let (store, t) = (store.clone(), task.clone());
             let result = blocking(move || store.snapshot(&t)).await;
             let message = v1::TaskSnapshotReply {

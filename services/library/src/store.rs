@@ -7,9 +7,9 @@
 //! dimension, query points per task) is rebuilt on open and makes validation of a new example
 //! O(1) in the size of its task.
 
+use dmplab_common::convert::{self, resolve_config};
+use dmplab_common::wire::error;
 use dmplab_proto::v1::{self, ErrorCode, MovementKind};
-use dmplab_service::convert::{self, resolve_config};
-use dmplab_service::wire::error;
 use prost::Message;
 use redb::{Database, ReadableDatabase, ReadableTable, TableDefinition};
 use std::collections::{BTreeMap, HashMap};

@@ -1,12 +1,15 @@
 //! A task's model: its examples validated into a `dmp::TaskLibrary` (sufficient statistics and
 //! GPR fit) plus the wire facts that go with it. Built by the generalizer for every task version
-//! and by robot agents (through [`ModelCache`], which fetches, builds and caches them by task
-//! and library version) that re-generalize inside their control loop (Section III-C, issue 6).
+//! it answers, and by the robot agents, which embed a [`ModelCache`] to re-generalize the shape
+//! weights inside their control loop when the target moves (Section III-C). The cache fetches
+//! a task's snapshot from the library, builds its model once per library version, and drops it
+//! on the library's change event ([`follow_changes`]).
 
-use crate::client::Client;
-use crate::convert;
-use crate::wire::error;
 use dmp::{Generalized, TaskLibrary};
+use dmplab_client::Client;
+use dmplab_common::convert;
+use dmplab_common::payload;
+use dmplab_common::wire::error;
 use dmplab_proto::v1::{self, ErrorCode};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -133,9 +136,7 @@ pub async fn follow_changes(
         .await?;
     Ok(tokio::spawn(async move {
         while let Ok(sample) = changes.recv_async().await {
-            let bytes = sample.payload().to_bytes();
-            let format = crate::wire::format_of(sample.encoding(), &bytes);
-            match dmplab_proto::codec::decode::<v1::TaskChanged>(format, &bytes) {
+            match payload::decode_sample::<v1::TaskChanged>(&sample) {
                 Ok(event) => on_change(event),
                 Err(e) => tracing::warn!(error = %e, "undecodable change event"),
             }

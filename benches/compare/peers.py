@@ -1,4 +1,4 @@
-"""The peer side of the comparison (issue 9): movement_primitives, pydmps and NumPy eq (12).
+"""The peer side of the comparison: movement_primitives, pydmps and NumPy eq (12).
 
 Workloads (the dmplab side is `dmplab-compare`, same data and sizes):
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Side-by-side comparison of dmplab with its peers (issue 9), in one command:
+# Side-by-side comparison of dmplab with its peers, in one command:
 #
-#   bench/compare/run.sh [--quick] [--out PATH] [--rounds N] [--idle-wait SECONDS]
+#   benches/compare/run.sh [--quick] [--out PATH] [--rounds N] [--idle-wait SECONDS]
 #
 # 1. creates (once, then reuses) a Python venv in ~/.cache/dmplab-compare/venv and installs the
 #    pinned peers from requirements.txt (movement-primitives + pytransform3d, pydmps, NumPy);

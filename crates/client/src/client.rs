@@ -1,13 +1,15 @@
-//! A small typed client of the dmplab services over Zenoh, used by the CLI, the robot agents and
-//! the tests. Any other Zenoh client can do the same with the keys of docs/keyspace.md.
+//! A small typed client of the dmplab services over Zenoh, used by the CLI, the tests and the
+//! benches, and by the generalizer and the robot agents to fetch task snapshots from the library.
+//! Any other Zenoh client can do the same with the keys of docs/keyspace.md.
 //!
 //! Reads and generalize requests are retried (same payload, so the same request id) when a get
 //! ends without any reply, e.g. because the generalizer replica that was to answer died while
 //! the query was in flight (see docs/ARCHITECTURE.md, "Replicas"). Writes (store, delete) are
 //! not retried: a store whose library died mid-request may have been committed.
 
-use crate::wire::{self, error};
-use dmplab_proto::codec::{Format, decode, encode};
+use dmplab_common::payload;
+use dmplab_common::wire::{error, malformed};
+use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode};
 use std::time::Duration;
@@ -21,6 +23,14 @@ pub const DEFAULT_RETRIES: usize = 2;
 
 /// Waits before the first, second, ... retry (the last one repeats).
 const RETRY_BACKOFF: [Duration; 2] = [Duration::from_millis(100), Duration::from_millis(400)];
+
+/// A request message: encodes to protobuf and to proto3 JSON.
+pub trait Request: prost::Message + serde::Serialize {}
+impl<T: prost::Message + serde::Serialize> Request for T {}
+
+/// A reply message: decodes from protobuf and from proto3 JSON.
+pub trait Reply: prost::Message + Default + serde::de::DeserializeOwned {}
+impl<T: prost::Message + Default + serde::de::DeserializeOwned> Reply for T {}
 
 /// A client on an open session.
 #[derive(Clone)]
@@ -81,15 +91,11 @@ impl Client {
     }
 
     /// One request/reply round trip: the first reply, decoded. Not retried.
-    pub async fn request<Req, Rep>(
+    pub async fn request<Req: Request, Rep: Reply>(
         &self,
         key: &str,
         request: Option<&Req>,
-    ) -> Result<Rep, v1::Error>
-    where
-        Req: prost::Message + serde::Serialize,
-        Rep: prost::Message + Default + serde::de::DeserializeOwned,
-    {
+    ) -> Result<Rep, v1::Error> {
         self.attempt(key, request, self.timeout)
             .await
             .map_err(Failure::into_error)
@@ -97,15 +103,11 @@ impl Client {
 
     /// [`Client::request`] for idempotent requests: sent again (same payload, hence the same
     /// request id) up to `retries` times when a get ends without a reply, within the timeout.
-    pub async fn request_idempotent<Req, Rep>(
+    pub async fn request_idempotent<Req: Request, Rep: Reply>(
         &self,
         key: &str,
         request: Option<&Req>,
-    ) -> Result<Rep, v1::Error>
-    where
-        Req: prost::Message + serde::Serialize,
-        Rep: prost::Message + Default + serde::de::DeserializeOwned,
-    {
+    ) -> Result<Rep, v1::Error> {
         let deadline = tokio::time::Instant::now() + self.timeout;
         let mut retry = 0;
         loop {
@@ -127,22 +129,18 @@ impl Client {
         }
     }
 
-    async fn attempt<Req, Rep>(
+    async fn attempt<Req: Request, Rep: Reply>(
         &self,
         key: &str,
         request: Option<&Req>,
         timeout: Duration,
-    ) -> Result<Rep, Failure>
-    where
-        Req: prost::Message + serde::Serialize,
-        Rep: prost::Message + Default + serde::de::DeserializeOwned,
-    {
+    ) -> Result<Rep, Failure> {
         let unavailable = |what: String| error(ErrorCode::Unavailable, what, "");
         let mut get = self.session.get(key).timeout(timeout);
         if let Some(r) = request {
             get = get
                 .payload(encode(self.format, r))
-                .encoding(wire::encoding(self.format));
+                .encoding(payload::encoding(self.format));
         } else if self.format == Format::Json {
             get = self
                 .session
@@ -159,11 +157,7 @@ impl Client {
             )))
         })?;
         match reply.result() {
-            Ok(sample) => {
-                let bytes = sample.payload().to_bytes();
-                let format = wire::format_of(sample.encoding(), &bytes);
-                decode(format, &bytes).map_err(|e| Failure::Final(wire::malformed(&e)))
-            }
+            Ok(sample) => payload::decode_sample(sample).map_err(|e| Failure::Final(malformed(&e))),
             Err(e) => Err(Failure::Final(error(
                 ErrorCode::Internal,
                 format!(
@@ -177,25 +171,18 @@ impl Client {
 
     /// Stores a batch atomically.
     pub async fn store(&self, batch: &v1::DemonstrationBatch) -> Result<v1::StoreAck, v1::Error> {
-        let reply: v1::StoreReply = self
+        let reply = self
             .request(&keys::library_store(&batch.task), Some(batch))
             .await?;
-        match reply.result {
-            Some(v1::store_reply::Result::Ack(a)) => Ok(a),
-            Some(v1::store_reply::Result::Error(e)) => Err(e),
-            None => Err(error(ErrorCode::Internal, "empty store reply", "")),
-        }
+        ack(reply, "store")
     }
 
+    /// Deletes examples (or the whole task) atomically.
     pub async fn delete(&self, request: &v1::DeleteRequest) -> Result<v1::StoreAck, v1::Error> {
-        let reply: v1::StoreReply = self
+        let reply = self
             .request(&keys::library_delete(&request.task), Some(request))
             .await?;
-        match reply.result {
-            Some(v1::store_reply::Result::Ack(a)) => Ok(a),
-            Some(v1::store_reply::Result::Error(e)) => Err(e),
-            None => Err(error(ErrorCode::Internal, "empty delete reply", "")),
-        }
+        ack(reply, "delete")
     }
 
     pub async fn tasks(&self) -> Result<v1::TaskList, v1::Error> {
@@ -228,5 +215,18 @@ impl Client {
             Some(v1::generalize_reply::Result::Error(e)) => Err(e),
             None => Err(error(ErrorCode::Internal, "empty generalize reply", "")),
         }
+    }
+}
+
+/// The acknowledgement of a store or delete reply, or its error.
+fn ack(reply: v1::StoreReply, what: &str) -> Result<v1::StoreAck, v1::Error> {
+    match reply.result {
+        Some(v1::store_reply::Result::Ack(a)) => Ok(a),
+        Some(v1::store_reply::Result::Error(e)) => Err(e),
+        None => Err(error(
+            ErrorCode::Internal,
+            format!("empty {what} reply"),
+            "",
+        )),
     }
 }

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use dmplab_service::SessionArgs;
+use dmplab_common::SessionArgs;
 use std::path::PathBuf;
 use std::sync::Arc;
 

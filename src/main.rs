@@ -1,14 +1,20 @@
-//! `dmplab`: the one binary. Each subcommand is a thin shell over a library crate.
+//! `dmplab`: the one binary. Each subcommand is a thin shell over a library crate: it parses its
+//! flags, calls the crate, prints what comes back.
+//!
+//! Modules by verb group: `serve` (`library`, `generalizer`, `agent`: one service per process),
+//! `up` (every service in one process), `tasks` (`tasks`, `import`, `seed`), `query`, `tour`,
+//! `rollout`, `repro`.
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use dmplab_proto::v1;
 
-mod client;
+mod query;
 mod repro;
-mod robots_demo;
 mod rollout;
-mod seed;
 mod serve;
+mod tasks;
+mod tour;
 mod up;
 
 #[derive(Parser)]
@@ -29,8 +35,9 @@ enum Command {
     /// Reproduce a simulated study of Section III: its table with the paper's numbers beside
     /// ours, and its figures.
     Repro(repro::ReproArgs),
-    /// Run every service in one process on embedded defaults, seed the example libraries, send
-    /// demo queries and show what was executed; then keep serving until Ctrl-C.
+    /// Run every service in one process on embedded defaults, seed the example libraries, run
+    /// the tour (queries answered and executed) and show the results; then keep serving until
+    /// Ctrl-C.
     Up(up::UpArgs),
     /// Run the library service (demonstrations in an embedded database).
     Library(serve::LibraryArgs),
@@ -40,15 +47,16 @@ enum Command {
     /// publishes feedback and reports.
     Agent(serve::AgentArgs),
     /// Store the seed libraries (simulated studies and robot teaching) the library lacks.
-    Seed(robots_demo::SeedArgs),
-    /// Run the robot demo against running services and agents; fails unless all complete.
-    RobotsDemo(robots_demo::RobotsDemoArgs),
+    Seed(tasks::SeedArgs),
+    /// Tour running services and agents: queries of the seeded tasks, answered and executed;
+    /// fails unless every one completes.
+    Tour(tour::TourArgs),
     /// Import demonstration files (CSV or JSON) into a task, atomically.
-    Import(client::ImportArgs),
+    Import(tasks::ImportArgs),
     /// List the library's tasks.
-    Tasks(client::TasksArgs),
+    Tasks(tasks::TasksArgs),
     /// Ask for the DMP of a query point.
-    Query(client::QueryArgs),
+    Query(query::QueryArgs),
 }
 
 fn main() -> Result<()> {
@@ -67,17 +75,28 @@ fn main() -> Result<()> {
                         Command::Library(a) => serve::library(a).await,
                         Command::Generalizer(a) => serve::generalizer(a).await,
                         Command::Agent(a) => serve::agent(a).await,
-                        Command::Seed(a) => robots_demo::seed(a).await,
-                        Command::RobotsDemo(a) => robots_demo::robots_demo(a).await,
-                        Command::Import(a) => client::import(a).await,
-                        Command::Tasks(a) => client::tasks(a).await,
-                        Command::Query(a) => client::query(a).await,
+                        Command::Seed(a) => tasks::seed(a).await,
+                        Command::Tour(a) => tour::tour(a).await,
+                        Command::Import(a) => tasks::import(a).await,
+                        Command::Tasks(a) => tasks::tasks(a).await,
+                        Command::Query(a) => query::query(a).await,
                         Command::Repro(_) | Command::Rollout(_) => {
                             unreachable!("handled above")
                         }
                     }
                 })
         }
+    }
+}
+
+/// A wire error as a message: its code, the field it names, what it says.
+fn wire_error(e: v1::Error) -> anyhow::Error {
+    let code = v1::ErrorCode::try_from(e.code)
+        .map_or("UNKNOWN".to_string(), |c| c.as_str_name().to_string());
+    if e.field.is_empty() {
+        anyhow::anyhow!("{code}: {}", e.message)
+    } else {
+        anyhow::anyhow!("{code} ({}): {}", e.field, e.message)
     }
 }
 

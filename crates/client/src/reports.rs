@@ -1,9 +1,9 @@
-//! Waiting for execution reports from the client side (the demo, tests, tools): one subscriber
-//! to every robot's report key, reports kept by request id until someone asks for them.
+//! Waiting for execution reports from the client side (the robot tour, tests, tools): one
+//! subscriber to every robot's report key, reports kept by request id until someone asks for
+//! them.
 
-use dmplab_proto::codec::decode;
+use dmplab_common::payload;
 use dmplab_proto::{keys, v1};
-use dmplab_service::wire;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -32,9 +32,7 @@ impl ReportCollector {
         let sink = reports.clone();
         let task = tokio::spawn(async move {
             while let Ok(sample) = subscriber.recv_async().await {
-                let bytes = sample.payload().to_bytes();
-                let format = wire::format_of(sample.encoding(), &bytes);
-                if let Ok(r) = decode::<v1::ExecutionReport>(format, &bytes) {
+                if let Ok(r) = payload::decode_sample::<v1::ExecutionReport>(&sample) {
                     let mut map = sink.0.lock().unwrap_or_else(|p| p.into_inner());
                     map.insert(r.request_id.clone(), r);
                     sink.1.notify_waiters();

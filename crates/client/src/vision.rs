@@ -3,12 +3,12 @@
 //! `dmplab_robots::vision`) on the robot's target key at a fixed rate, carrying the ground
 //! truth for evaluation. A real vision pipeline publishes the same `TargetUpdate`s without it.
 
+use dmplab_common::payload;
 use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1;
 use dmplab_robots::nalgebra::Vector3;
 use dmplab_robots::vision::StereoVision;
-use dmplab_service::wire;
 use std::time::{Duration, Instant};
 use zenoh::Session;
 
@@ -55,7 +55,7 @@ impl VisionStream {
                 };
                 let _ = session
                     .put(&key, encode(Format::Protobuf, &update))
-                    .encoding(wire::encoding(Format::Protobuf))
+                    .encoding(payload::encoding(Format::Protobuf))
                     .await;
             }
         });
@@ -67,4 +67,52 @@ impl VisionStream {
 /// stereo pair triangulates it.
 pub fn estimate(vision: &StereoVision, truth: &Vector3<f64>) -> Vector3<f64> {
     vision.estimate(&vision.look_at(truth), truth)
+}
+
+/// The position whose vision estimate is `seen` (the vision error is smooth and small, so a
+/// fixed-point iteration converges in a few steps): where to put an object for the vision to
+/// report a chosen query.
+pub fn true_position(vision: &StereoVision, seen: &Vector3<f64>) -> Vector3<f64> {
+    let mut p = *seen;
+    for _ in 0..50 {
+        p += seen - estimate(vision, &p);
+    }
+    p
+}
+
+/// An object that rests at `a` for 0.6 s, slides to `b` over 1.2 s (smoothstep: it starts and
+/// stops at rest) and stays there: a target that moves while a reach is under way.
+pub fn slide(a: Vector3<f64>, b: Vector3<f64>) -> Path {
+    Box::new(move |t: f64| {
+        let s = ((t - 0.6) / 1.2).clamp(0.0, 1.0);
+        a + (b - a) * (s * s * (3.0 - 2.0 * s))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn true_position_is_seen_where_asked() {
+        let vision = StereoVision::cbi();
+        let seen = Vector3::new(0.35, -0.1, 0.05);
+        let truth = true_position(&vision, &seen);
+        assert!((estimate(&vision, &truth) - seen).norm() < 1e-9);
+        assert!(
+            (truth - seen).norm() > 1e-3,
+            "the vision has an error to undo"
+        );
+    }
+
+    #[test]
+    fn slide_rests_at_both_ends() {
+        let (a, b) = (Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.1, 0.0, 0.0));
+        let path = slide(a, b);
+        assert_eq!(path(0.0), a);
+        assert_eq!(path(0.6), a);
+        assert_eq!(path(1.8), b);
+        assert_eq!(path(5.0), b);
+        assert!((path(1.2) - (a + b) * 0.5).norm() < 1e-12);
+    }
 }

@@ -1,32 +1,53 @@
-//! The robot part of `dmplab up`'s demo: queries between the training examples of every robot
-//! task, sent over Zenoh with the robot named in the request, executed by the agents, and their
+//! The robot tour: queries between the training examples of every robot task, sent with the
+//! robot named in the request, executed by the agents (ids `arm`, `hoap`, `humanoid`), and their
 //! execution reports collected.
 
+use super::generalize;
+use crate::client::Client;
+use crate::reports::ReportCollector;
+use crate::vision::{self, VisionStream};
 use anyhow::{Context, Result};
-use dmplab_agents::reports::ReportCollector;
-use dmplab_agents::vision::{self, VisionStream};
 use dmplab_proto::v1::{self, ExecutionStatus};
 use dmplab_robots::nalgebra::Vector3;
 use dmplab_robots::vision::StereoVision;
-use dmplab_service::client::Client;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-/// One executed demo query.
+/// One executed query.
+#[derive(Debug, Clone)]
 pub struct RobotRow {
     pub robot: &'static str,
     pub task: &'static str,
     pub query: String,
+    /// The execution status, lower case (`completed`, `rejected`, ...).
     pub status: String,
+    /// What the execution achieved, from its report.
     pub outcome: String,
+    /// Round trip of the request (ms).
     pub answer_ms: f64,
 }
 
 /// Longest wait for a report (approach + movement + follow time, with margin).
 const REPORT_TIMEOUT: Duration = Duration::from_secs(30);
 
-/// Queries between the training examples of `task`: the midpoint of each of the first
-/// `count` examples (in a spread order) and its nearest neighbour.
-async fn in_between(client: &Client, task: &str, count: usize) -> Result<Vec<Vec<f64>>> {
+/// Queries between training examples: for each of `count` examples spread over `queries`, the
+/// midpoint between it and its nearest neighbour. `queries` needs two distinct points.
+pub fn in_between(queries: &[&[f64]], count: usize) -> Vec<Vec<f64>> {
+    let d2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>();
+    let step = (queries.len() / count.max(1)).max(1);
+    (0..count)
+        .filter_map(|k| {
+            let a = queries[(k * step + step / 2) % queries.len()];
+            let b = queries
+                .iter()
+                .filter(|q| **q != a)
+                .min_by(|p, q| d2(a, p).total_cmp(&d2(a, q)))?;
+            Some(a.iter().zip(*b).map(|(x, y)| 0.5 * (x + y)).collect())
+        })
+        .collect()
+}
+
+/// [`in_between`] of the examples `task` holds in the library.
+async fn in_between_stored(client: &Client, task: &str, count: usize) -> Result<Vec<Vec<f64>>> {
     let snapshot = client
         .snapshot(task)
         .await
@@ -36,20 +57,12 @@ async fn in_between(client: &Client, task: &str, count: usize) -> Result<Vec<Vec
         .iter()
         .map(|d| d.query.as_slice())
         .collect();
-    anyhow::ensure!(queries.len() >= 2, "{task} has fewer than two examples");
-    let d2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>();
-    let step = (queries.len() / count.max(1)).max(1);
-    Ok((0..count)
-        .map(|k| {
-            let a = queries[(k * step + step / 2) % queries.len()];
-            let b = queries
-                .iter()
-                .filter(|q| **q != a)
-                .min_by(|p, q| d2(a, p).total_cmp(&d2(a, q)))
-                .expect("two examples");
-            a.iter().zip(*b).map(|(x, y)| 0.5 * (x + y)).collect()
-        })
-        .collect())
+    let between = in_between(&queries, count);
+    anyhow::ensure!(
+        between.len() == count,
+        "{task} has fewer than two distinct examples"
+    );
+    Ok(between)
 }
 
 fn fmt_query(q: &[f64]) -> String {
@@ -76,19 +89,7 @@ async fn execute(
     query: &[f64],
     id: &str,
 ) -> Result<(v1::Policy, v1::ExecutionReport, f64)> {
-    let request = v1::GeneralizeRequest {
-        task: task.into(),
-        query: query.to_vec(),
-        request_id: id.into(),
-        robot: robot.into(),
-        ..Default::default()
-    };
-    let started = Instant::now();
-    let policy = client
-        .generalize(&request)
-        .await
-        .map_err(|e| anyhow::anyhow!("{task} {query:?}: {}", e.message))?;
-    let answer_ms = started.elapsed().as_secs_f64() * 1e3;
+    let (policy, answer_ms) = generalize(client, task, query, id, robot).await?;
     let report = reports
         .wait(id, REPORT_TIMEOUT)
         .await
@@ -96,26 +97,18 @@ async fn execute(
     Ok((policy, report, answer_ms))
 }
 
-/// The position whose vision estimate is `q` (the vision error is smooth and small, so a
-/// fixed-point iteration converges in a few steps).
-fn true_position(vision: &StereoVision, q: &Vector3<f64>) -> Vector3<f64> {
-    let mut p = *q;
-    for _ in 0..50 {
-        p += q - vision::estimate(vision, &p);
-    }
-    p
-}
-
+/// Runs the robot tour against the seeded robot tasks and the agents `arm`, `hoap` and
+/// `humanoid` on `session`.
 pub async fn run(session: &zenoh::Session, client: &Client) -> Result<Vec<RobotRow>> {
     let reports = ReportCollector::start(session).await?;
     let mut rows = Vec::new();
 
-    for (k, q) in in_between(client, "hoap-reach", 3)
+    for (k, q) in in_between_stored(client, "hoap-reach", 3)
         .await?
         .into_iter()
         .enumerate()
     {
-        let id = format!("demo-hoap-{k}");
+        let id = format!("tour-hoap-{k}");
         let (_, r, ms) = execute(client, &reports, "hoap", "hoap-reach", &q, &id).await?;
         rows.push(RobotRow {
             robot: "hoap",
@@ -130,12 +123,12 @@ pub async fn run(session: &zenoh::Session, client: &Client) -> Result<Vec<RobotR
         });
     }
 
-    for (k, q) in in_between(client, "arm-throw", 3)
+    for (k, q) in in_between_stored(client, "arm-throw", 3)
         .await?
         .into_iter()
         .enumerate()
     {
-        let id = format!("demo-arm-{k}");
+        let id = format!("tour-arm-{k}");
         let (p, r, ms) = execute(client, &reports, "arm", "arm-throw", &q, &id).await?;
         rows.push(RobotRow {
             robot: "arm",
@@ -153,24 +146,19 @@ pub async fn run(session: &zenoh::Session, client: &Client) -> Result<Vec<RobotR
 
     // Reach and follow: the object slides between two in-between positions while the
     // humanoid's vision streams its estimates; the goal follows through the GPR goal model.
-    let estimates = in_between(client, "humanoid-reach", 2).await?;
+    let estimates = in_between_stored(client, "humanoid-reach", 2).await?;
     let vision_model = StereoVision::cbi();
     let [a, b] = [&estimates[0], &estimates[1]].map(|q| {
-        true_position(
+        vision::true_position(
             &vision_model,
             &Vector3::new(q[0], q[1], q.get(2).copied().unwrap_or(0.0)),
         )
-    });
-    let path: vision::Path = Box::new(move |t: f64| {
-        let s = ((t - 0.6) / 1.2).clamp(0.0, 1.0);
-        let s = s * s * (3.0 - 2.0 * s);
-        a + (b - a) * s
     });
     let start_estimate = vision::estimate(&vision_model, &a);
     let stream = VisionStream::start(
         session.clone(),
         "humanoid",
-        path,
+        vision::slide(a, b),
         30.0,
         Duration::from_secs(8),
     );
@@ -181,7 +169,7 @@ pub async fn run(session: &zenoh::Session, client: &Client) -> Result<Vec<RobotR
         "humanoid",
         "humanoid-reach",
         &q,
-        "demo-humanoid-follow",
+        "tour-humanoid-follow",
     )
     .await?;
     drop(stream);
@@ -201,12 +189,12 @@ pub async fn run(session: &zenoh::Session, client: &Client) -> Result<Vec<RobotR
         answer_ms: ms,
     });
 
-    for (k, q) in in_between(client, "humanoid-drum", 2)
+    for (k, q) in in_between_stored(client, "humanoid-drum", 2)
         .await?
         .into_iter()
         .enumerate()
     {
-        let id = format!("demo-drum-{k}");
+        let id = format!("tour-drum-{k}");
         let (_, r, ms) = execute(client, &reports, "humanoid", "humanoid-drum", &q, &id).await?;
         rows.push(RobotRow {
             robot: "humanoid",
@@ -223,52 +211,7 @@ pub async fn run(session: &zenoh::Session, client: &Client) -> Result<Vec<RobotR
     Ok(rows)
 }
 
-pub fn print(rows: &[RobotRow]) {
-    println!(
-        "{:<8} {:<14} {:<26} {:<9} {:>11}  executed by the robot agents over Zenoh",
-        "robot", "task", "query", "status", "answer (ms)"
-    );
-    for r in rows {
-        println!(
-            "{:<8} {:<14} {:<26} {:<9} {:>11.2}  {}",
-            r.robot, r.task, r.query, r.status, r.answer_ms, r.outcome
-        );
-    }
-    println!();
-}
-
-/// `dmplab seed`: store the seed libraries the library lacks (what `dmplab up` does on first
-/// start), for a lab whose library runs on its own machine.
-#[derive(clap::Args)]
-pub struct SeedArgs {
-    #[command(flatten)]
-    pub session: dmplab_service::SessionArgs,
-}
-
-pub async fn seed(args: SeedArgs) -> Result<()> {
-    let session = crate::serve::open(&args.session).await?;
-    let seeded = crate::seed::seed_missing(&Client::new(session.clone())).await?;
-    eprintln!("seeded {} task(s)", seeded.len());
-    session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
-}
-
-/// `dmplab robots-demo`: the robot demo of `dmplab up` against running services and agents
-/// (ids arm, hoap, humanoid); exits non-zero unless every robot completes its queries.
-#[derive(clap::Args)]
-pub struct RobotsDemoArgs {
-    #[command(flatten)]
-    pub session: dmplab_service::SessionArgs,
-}
-
-pub async fn robots_demo(args: RobotsDemoArgs) -> Result<()> {
-    let session = crate::serve::open(&args.session).await?;
-    let rows = run(&session, &Client::new(session.clone())).await?;
-    print(&rows);
-    session.close().await.map_err(|e| anyhow::anyhow!("{e}"))?;
-    check_completed(&rows)
-}
-
-/// An error naming every demo query that did not complete.
+/// An error naming every query of `rows` that did not complete.
 pub fn check_completed(rows: &[RobotRow]) -> Result<()> {
     let failed: Vec<String> = rows
         .iter()
@@ -277,8 +220,30 @@ pub fn check_completed(rows: &[RobotRow]) -> Result<()> {
         .collect();
     anyhow::ensure!(
         failed.is_empty(),
-        "robot demo queries did not complete: {}",
+        "robot tour queries did not complete: {}",
         failed.join("; ")
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn in_between_takes_midpoints_to_the_nearest_neighbour() {
+        let grid: Vec<[f64; 2]> = (0..4).map(|i| [i as f64, 0.0]).collect();
+        let queries: Vec<&[f64]> = grid.iter().map(|q| q.as_slice()).collect();
+        // Spread over four examples, two picks: examples 1 and 3.
+        assert_eq!(
+            in_between(&queries, 2),
+            vec![vec![0.5, 0.0], vec![2.5, 0.0]]
+        );
+    }
+
+    #[test]
+    fn in_between_needs_two_distinct_examples() {
+        let same = [0.3, 0.1];
+        assert!(in_between(&[&same, &same], 1).is_empty());
+    }
 }

@@ -1,4 +1,4 @@
-//! The dmplab side of the peer comparison (issue 9, `bench/compare/run.sh`).
+//! The dmplab side of the peer comparison (`benches/compare/run.sh`).
 //!
 //! Each subcommand runs one workload in-process, warms up, then times `--reps` single
 //! iterations with `std::time::Instant` around the call (inputs are prepared outside the timed
@@ -6,14 +6,16 @@
 //! or the agreement checks of that workload:
 //!
 //! - `fit`: `fit_discrete` on the 7-DOF, 1000-sample, 1 s minimum-jerk demonstration with
-//!   analytic derivatives (exactly `crates/dmp/benches/core.rs`), N = 50; also the same fit
-//!   from positions only (`Trajectory::from_positions` + `fit_discrete`, the input the peers
-//!   get). Errors: fit + 1000-step rollout against the analytic movement.
+//!   analytic derivatives (`crates/dmp/benches/fixtures/min_jerk_demo.rs`, the input of
+//!   `crates/dmp/benches/core.rs`), N = 50; also the same fit from positions only
+//!   (`Trajectory::from_positions` + `fit_discrete`, the input the peers get). Errors: fit +
+//!   1000-step rollout against the analytic movement.
 //! - `rollout`: `rollout` of that DMP, 1000 steps of 1 ms, with Abm4 and Rk4 (`Stepper::new`,
 //!   the steps and the 1001-sample output; the DMP clone is made outside the timing).
 //! - `generalize`: one query (0.37, 0.04) on the 25-example, 500-sample, N = 30, 7-DOF library
-//!   of `crates/dmp/benches/generalize.rs`: the whole `TaskLibrary::generalize` with default
-//!   options (own-goal targets, GPR means and variances), the same without variances, and
+//!   of `crates/dmp/benches/generalize.rs` (`crates/dmp/benches/fixtures/grid_library.rs`): the
+//!   whole `TaskLibrary::generalize` with default options (own-goal targets, GPR means and
+//!   variances), the same without variances, and
 //!   `reference_weights` (eq 12 from the raw samples). `--export PATH` writes the examples,
 //!   basis, kernel weights and the resulting weights as JSON for `numpy_lwr.py`.
 //!
@@ -24,20 +26,27 @@ use std::time::{Duration, Instant};
 
 use dmp::minimum_jerk;
 use dmp::{
-    DiscreteDmp, Example, Gains, Integrator, LibraryConfig, Policy, Primitive, QueryOptions,
-    Rollout, StartState, TaskLibrary, Trajectory, fit_discrete, rollout,
+    DiscreteDmp, Gains, Integrator, LibraryConfig, Policy, Primitive, QueryOptions, Rollout,
+    StartState, TaskLibrary, Trajectory, fit_discrete, rollout,
 };
 use serde_json::{Value, json};
 
-const DOFS: usize = 7;
-const SAMPLES: usize = 1000;
+// The inputs are the bench fixtures of crates/dmp, included from there so that both sides time
+// the same data: the demonstration of `core.rs` and the library of `generalize.rs`. Each file
+// has a few constants this program does not read.
+#[allow(dead_code)]
+#[path = "../../../../crates/dmp/benches/fixtures/grid_library.rs"]
+mod grid_library;
+#[allow(dead_code)]
+#[path = "../../../../crates/dmp/benches/fixtures/min_jerk_demo.rs"]
+mod min_jerk_demo;
+
+use grid_library::{N_BASIS as LIB_N, QUERY, discrete_examples};
+use min_jerk_demo::{DOFS, demonstration, goal, start};
+
 const N_BASIS: usize = 50;
 const STEPS: usize = 1000;
 const DT: f64 = 0.001;
-
-const LIB_SAMPLES: usize = 500;
-const LIB_N: usize = 30;
-const QUERY: [f64; 2] = [0.37, 0.04];
 
 fn main() {
     if let Err(e) = run(std::env::args().skip(1).collect()) {
@@ -203,32 +212,6 @@ fn time_with_inputs<I, T>(
 // ---------------------------------------------------------------------------------------------
 // Workloads 1-3: fit, rollout, reproduction error
 
-fn start() -> Vec<f64> {
-    (0..DOFS).map(|d| 0.1 * d as f64 - 0.3).collect()
-}
-
-fn goal() -> Vec<f64> {
-    (0..DOFS).map(|d| (d as f64 * 0.7).sin() + 0.5).collect()
-}
-
-/// The 7-DOF, 1000-sample, 1 s minimum-jerk demonstration of `core.rs` (analytic derivatives).
-fn demonstration() -> Trajectory {
-    let (y0, g) = (start(), goal());
-    let times: Vec<f64> = (0..SAMPLES)
-        .map(|j| j as f64 / (SAMPLES - 1) as f64)
-        .collect();
-    let (mut p, mut v, mut a) = (vec![], vec![], vec![]);
-    for &t in &times {
-        for d in 0..DOFS {
-            let (pp, vv, aa) = minimum_jerk(y0[d], g[d], 1.0, t);
-            p.push(pp);
-            v.push(vv);
-            a.push(aa);
-        }
-    }
-    Trajectory::new(times, DOFS, p, v, a).expect("valid demonstration")
-}
-
 fn fitted(demo: &Trajectory) -> DiscreteDmp {
     fit_discrete(demo, N_BASIS, Gains::default()).expect("the demonstration fits")
 }
@@ -333,63 +316,6 @@ fn rollout_workload(reps: usize) -> Value {
 // ---------------------------------------------------------------------------------------------
 // Workload 4: generalization (the library of crates/dmp/benches/generalize.rs)
 
-/// Position, velocity and acceleration of DOF `d` of the example for query `q` at time `t`.
-fn discrete_sample(q: [f64; 2], d: usize, big_t: f64, t: f64) -> (f64, f64, f64) {
-    let df = d as f64;
-    let y0 = 0.1 * df - 0.3;
-    let g = 0.4 * (df + 2.0 * q[0]).sin() + 0.6 * q[1] * (0.5 * df).cos() + 0.2;
-    let b = 0.15 * (1.3 * df + 4.0 * q[0]).cos() * (1.0 + 2.0 * q[1]);
-    let u = (t / big_t).clamp(0.0, 1.0);
-    let p = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
-    let pd = 30.0 * u * u * (1.0 - u) * (1.0 - u);
-    let pdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u);
-    let w = u * (1.0 - u);
-    let h = 64.0 * w * w * w;
-    let hd = 192.0 * w * w * (1.0 - 2.0 * u);
-    let hdd = 192.0 * (2.0 * w * (1.0 - 2.0 * u) * (1.0 - 2.0 * u) - 2.0 * w * w);
-    (
-        y0 + (g - y0) * p + b * h,
-        ((g - y0) * pd + b * hd) / big_t,
-        ((g - y0) * pdd + b * hdd) / (big_t * big_t),
-    )
-}
-
-fn discrete_example(q: [f64; 2]) -> Example {
-    let big_t = 0.8 + 0.5 * q[0] - 0.3 * q[1];
-    let times: Vec<f64> = (0..LIB_SAMPLES)
-        .map(|j| j as f64 * big_t / (LIB_SAMPLES - 1) as f64)
-        .collect();
-    let (mut p, mut v, mut a) = (vec![], vec![], vec![]);
-    for &t in &times {
-        for d in 0..DOFS {
-            let (pp, vv, aa) = discrete_sample(q, d, big_t, t);
-            p.push(pp);
-            v.push(vv);
-            a.push(aa);
-        }
-    }
-    Example {
-        query: q.to_vec(),
-        trajectory: Trajectory::new(times, DOFS, p, v, a).expect("valid example"),
-        periodic: None,
-        extras: vec![],
-    }
-}
-
-/// 25 examples on a 5 x 5 grid of queries in [0.2, 0.6] x [-0.2, 0.2].
-fn discrete_examples() -> Vec<Example> {
-    let mut out = Vec::with_capacity(25);
-    for i in 0..5 {
-        for j in 0..5 {
-            out.push(discrete_example([
-                0.2 + 0.1 * i as f64,
-                -0.2 + 0.1 * j as f64,
-            ]));
-        }
-    }
-    out
-}
-
 fn max_rel_diff(a: &[f64], b: &[f64]) -> f64 {
     let d = a
         .iter()
@@ -448,7 +374,7 @@ fn generalize_workload(reps: usize, export: Option<&str>) -> Result<Value, Strin
         let doc = json!({
             "layout": "trajectories sample-major (index j * dofs + d); weights DOF-major (index d * n_basis + i)",
             "goal_reading": "own-goal: f_k of eq (4) with example k's own g_k = y_k(t_T), tau_k = t_T - t_1, phase exp(-alpha_x (t - t_1) / tau_k)",
-            "dofs": DOFS,
+            "dofs": grid_library::DOFS,
             "n_basis": LIB_N,
             "gains": {"alpha_z": gains.alpha_z, "beta_z": gains.beta_z, "alpha_x": gains.alpha_x},
             "bandwidth": lib.config().bandwidth,

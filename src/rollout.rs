@@ -4,9 +4,9 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use dmp::{Integrator, Policy, StartState};
+use dmplab_common::convert;
 use dmplab_proto::codec::{Format, decode};
 use dmplab_proto::v1;
-use dmplab_service::convert;
 use std::io::{Read, Write};
 use std::path::PathBuf;
 

@@ -1,4 +1,4 @@
-"""Runs the peer comparison of issue 9 and prints one table; see run.sh and docs/benchmarks.md.
+"""Runs the peer comparison and prints one table; see run.sh and docs/benchmarks.md.
 
 Every round runs each workload through the peers in this process and then through dmplab
 (`dmplab-compare WORKLOAD --reps R --json`, a fresh process that warms up and times R single

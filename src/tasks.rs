@@ -1,0 +1,158 @@
+//! `dmplab tasks`, `dmplab import`, `dmplab seed`: the library's tasks: list them, import
+//! demonstration files into one, store the seed tasks the library lacks.
+
+use crate::serve::open;
+use crate::wire_error;
+use anyhow::{Result, bail};
+use clap::Args;
+use dmplab_client::seed::{self, Seeded};
+use dmplab_client::{Client, import};
+use dmplab_common::SessionArgs;
+use dmplab_proto::codec::{Format, encode};
+use dmplab_proto::v1;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct ImportArgs {
+    #[command(flatten)]
+    pub session: SessionArgs,
+    /// Demonstration files (.csv or .json; see docs/keyspace.md for the formats).
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// The task to store them in.
+    #[arg(long)]
+    pub task: String,
+    /// Movement kind of a new task (discrete or periodic); default: from the files.
+    #[arg(long, value_parser = ["discrete", "periodic"])]
+    pub kind: Option<String>,
+}
+
+#[derive(Args)]
+pub struct TasksArgs {
+    #[command(flatten)]
+    pub session: SessionArgs,
+    /// Print the proto3 JSON of the task list.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `dmplab seed`: store the seed libraries the library lacks (what `dmplab up` does on first
+/// start), for a lab whose library runs on its own machine.
+#[derive(Args)]
+pub struct SeedArgs {
+    #[command(flatten)]
+    pub session: SessionArgs,
+}
+
+pub async fn import(args: ImportArgs) -> Result<()> {
+    let bar = ProgressBar::new(args.files.len() as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} files {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let (mut demos, mut origin, mut failures) = (Vec::new(), Vec::new(), Vec::new());
+    for file in &args.files {
+        bar.set_message(file.display().to_string());
+        match import::read_file(file) {
+            Ok(ds) => {
+                origin.extend(std::iter::repeat_n(file.clone(), ds.len()));
+                demos.extend(ds);
+            }
+            Err(e) => failures.push(format!("{}: {e}", file.display())),
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if !failures.is_empty() {
+        for f in &failures {
+            eprintln!("error: {f}");
+        }
+        bail!(
+            "{} of {} files could not be read; nothing was imported",
+            failures.len(),
+            args.files.len()
+        );
+    }
+    let kind = match args.kind.as_deref() {
+        Some("periodic") => v1::MovementKind::Periodic,
+        Some(_) => v1::MovementKind::Discrete,
+        None => v1::MovementKind::Unspecified,
+    };
+    let batch = v1::DemonstrationBatch {
+        task: args.task.clone(),
+        demonstrations: demos,
+        config: Some(v1::TaskConfig {
+            kind: kind as i32,
+            ..Default::default()
+        }),
+        replace_config: false,
+    };
+    let client = Client::new(open(&args.session).await?);
+    match client.store(&batch).await {
+        Ok(ack) => {
+            println!(
+                "imported {} demonstrations into {} (version {})",
+                ack.ids.len(),
+                ack.task,
+                ack.version
+            );
+            Ok(())
+        }
+        Err(e) => {
+            // Name the file of the offending demonstration (fields read demonstrations[i]...).
+            let file = e
+                .field
+                .strip_prefix("demonstrations[")
+                .and_then(|r| r.split(']').next())
+                .and_then(|i| i.parse::<usize>().ok())
+                .and_then(|i| origin.get(i));
+            if let Some(f) = file {
+                eprintln!("error in {}:", f.display());
+            }
+            Err(wire_error(e).context("nothing was imported"))
+        }
+    }
+}
+
+pub async fn tasks(args: TasksArgs) -> Result<()> {
+    let client = Client::new(open(&args.session).await?);
+    let list = client.tasks().await.map_err(wire_error)?;
+    if args.json {
+        println!("{}", String::from_utf8_lossy(&encode(Format::Json, &list)));
+        return Ok(());
+    }
+    println!(
+        "{:<20} {:>8} {:>9} {:>5} {:>6} {:>8}",
+        "task", "kind", "examples", "dofs", "query", "version"
+    );
+    for t in list.tasks {
+        let kind = match v1::MovementKind::try_from(t.kind) {
+            Ok(v1::MovementKind::Periodic) => "periodic",
+            Ok(v1::MovementKind::Discrete) => "discrete",
+            _ => "?",
+        };
+        println!(
+            "{:<20} {:>8} {:>9} {:>5} {:>6} {:>8}",
+            t.task, kind, t.examples, t.dofs, t.query_dim, t.version
+        );
+    }
+    Ok(())
+}
+
+pub async fn seed(args: SeedArgs) -> Result<()> {
+    let session = open(&args.session).await?;
+    let seeded = seed::seed_missing(&Client::new(session.clone())).await?;
+    print_seeded(&seeded);
+    eprintln!("seeded {} task(s)", seeded.len());
+    session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// One line per stored seed task, on stderr.
+pub fn print_seeded(seeded: &[Seeded]) {
+    for s in seeded {
+        eprintln!(
+            "seeded {:<14} {} examples (version {}): {}",
+            s.task, s.examples, s.version, s.description
+        );
+    }
+}

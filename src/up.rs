@@ -1,0 +1,119 @@
+//! `dmplab up`: the whole system in one process on embedded defaults. A Zenoh peer listening on
+//! tcp/127.0.0.1:7447 unless `-l` says otherwise (so outside clients can connect), the library
+//! on a local data directory, the generalizer and the three robot agents (arm, hoap, humanoid);
+//! seed libraries on first start; the tour (`dmplab tour`) over Zenoh, its results shown; then
+//! it keeps serving until Ctrl-C.
+
+use crate::serve::{default_data_dir, default_instance, wait_for_ctrl_c};
+use crate::tasks::print_seeded;
+use crate::tour::{self, Part};
+use anyhow::{Context, Result};
+use clap::Args;
+use dmplab_client::{Client, seed};
+use dmplab_common::{SessionArgs, session};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Where `dmplab up` listens without `-l`.
+const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
+
+#[derive(Args)]
+pub struct UpArgs {
+    #[command(flatten)]
+    pub session: SessionArgs,
+    /// Where the demonstration database lives.
+    #[arg(long, value_name = "DIR", default_value_os_t = default_data_dir())]
+    pub data: PathBuf,
+    /// Run the tour, print the results and exit (for scripts and CI).
+    #[arg(long)]
+    pub exit_after_demo: bool,
+}
+
+pub async fn run(mut args: UpArgs) -> Result<()> {
+    if args.session.listen.is_empty() {
+        args.session.listen.push(DEFAULT_LISTEN.into());
+    }
+    if args.session.mode.is_none() {
+        args.session.mode = Some("peer".into());
+    }
+    // One process on one machine: peers reach it through --connect or the listen endpoint.
+    args.session.no_multicast_scouting = true;
+    let mut config = args.session.to_config()?;
+    config
+        .insert_json5("scouting/delay", "0")
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    // Zenoh 1.10 tells a session's listening locators only through an unstable API, and leaves
+    // loopback ones out: the configuration is what it listens on.
+    let listening = session::listen_endpoints(&config);
+    let store = Arc::new(
+        dmplab_library::Store::open(&args.data)
+            .with_context(|| format!("opening the library at {}", args.data.display()))?,
+    );
+    let session = zenoh::open(config)
+        .await
+        .map_err(|e| anyhow::anyhow!("opening the Zenoh session: {e}"))?;
+    let _library =
+        dmplab_library::serve(session.clone(), store, &default_instance("library")).await?;
+    let _generalizer =
+        dmplab_generalizer::serve(session.clone(), &default_instance("generalizer")).await?;
+    let mut agents = Vec::new();
+    for kind in dmplab_agents::RobotKind::ALL {
+        let config = dmplab_agents::AgentConfig::new(kind, kind.name());
+        agents.push(dmplab_agents::serve(session.clone(), config).await?);
+    }
+    eprintln!(
+        "dmplab up: Zenoh peer listening on {}, library at {}",
+        listening.join(", "),
+        args.data.display()
+    );
+
+    let client = Client::new(session.clone());
+    let started = Instant::now();
+    let seeded = seed::seed_missing(&client).await?;
+    print_seeded(&seeded);
+    if !seeded.is_empty() {
+        eprintln!(
+            "seeded {} task(s) in {:.1} s",
+            seeded.len(),
+            started.elapsed().as_secs_f64()
+        );
+    }
+    tour::run(&session, &client, Part::All).await?;
+
+    if !args.exit_after_demo {
+        match listening.first().map(|e| connect_to(e)) {
+            Some(e) => eprintln!(
+                "serving; try `dmplab tasks -e {e}` or `dmplab query reaching 0.35 -0.05 -e {e}` (Ctrl-C stops)"
+            ),
+            None => eprintln!("serving (Ctrl-C stops)"),
+        }
+        wait_for_ctrl_c().await?;
+    }
+    for agent in agents {
+        agent.stop();
+    }
+    drop((_library, _generalizer));
+    session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// The endpoint a client on this machine connects to for a listen endpoint: an unspecified
+/// address (listening on every interface) is reached on loopback.
+fn connect_to(listen: &str) -> String {
+    listen
+        .replacen("/0.0.0.0:", "/127.0.0.1:", 1)
+        .replacen("/[::]:", "/[::1]:", 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clients_connect_to_a_wildcard_listener_on_loopback() {
+        assert_eq!(connect_to("tcp/127.0.0.1:17547"), "tcp/127.0.0.1:17547");
+        assert_eq!(connect_to("tcp/0.0.0.0:7447"), "tcp/127.0.0.1:7447");
+        assert_eq!(connect_to("tcp/[::]:7447"), "tcp/[::1]:7447");
+        assert_eq!(connect_to("tcp/192.0.2.10:7447"), "tcp/192.0.2.10:7447");
+    }
+}
