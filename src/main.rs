@@ -5,6 +5,11 @@
 //! `up` (every service in one process), `tasks` (`tasks`, `import`, `seed`), `query`, `tour`,
 //! `rollout`, `repro`.
 
+// The doc comments of the argument structs are clap's `--help` text, printed as plain text in a
+// terminal: key expressions there are written as users type them (`dmplab/alive/library/<instance>`),
+// not as Markdown, so rustdoc must not read their `<...>` placeholders as HTML tags.
+#![allow(rustdoc::invalid_html_tags)]
+
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use dmplab_proto::v1;

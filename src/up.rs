@@ -25,9 +25,10 @@ pub struct UpArgs {
     /// Where the demonstration database lives.
     #[arg(long, value_name = "DIR", default_value_os_t = default_data_dir())]
     pub data: PathBuf,
-    /// Run the tour, print the results and exit (for scripts and CI).
-    #[arg(long)]
-    pub exit_after_demo: bool,
+    /// Run the tour, print the results and exit (for scripts and CI). The old spelling
+    /// `--exit-after-demo` still works.
+    #[arg(long, alias = "exit-after-demo")]
+    pub exit_after_tour: bool,
 }
 
 pub async fn run(mut args: UpArgs) -> Result<()> {
@@ -81,7 +82,7 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
     }
     tour::run(&session, &client, Part::All).await?;
 
-    if !args.exit_after_demo {
+    if !args.exit_after_tour {
         match listening.first().map(|e| connect_to(e)) {
             Some(e) => eprintln!(
                 "serving; try `dmplab tasks -e {e}` or `dmplab query reaching 0.35 -0.05 -e {e}` (Ctrl-C stops)"

@@ -160,6 +160,21 @@ mod tests {
         );
     }
 
+    /// docs/keyspace.md section 2 says what JSON input may spell an enum as: its name or a JSON
+    /// number, never a number inside a string (`"variant": "3"` is not a name).
+    #[test]
+    fn json_enums_are_names_or_numbers_but_not_numeric_strings() {
+        let by_name = br#"{"task": "t", "options": {"variant": "VARIANT_LOCAL_LINEAR"}}"#;
+        let by_number = br#"{"task": "t", "options": {"variant": 3}}"#;
+        let numeric_string = br#"{"task": "t", "options": {"variant": "3"}}"#;
+        let variant = |bytes: &[u8]| {
+            decode::<GeneralizeRequest>(Format::Json, bytes).map(|r| r.options.unwrap().variant)
+        };
+        assert_eq!(variant(by_name), Ok(Variant::LocalLinear as i32));
+        assert_eq!(variant(by_number), Ok(Variant::LocalLinear as i32));
+        assert!(variant(numeric_string).is_err());
+    }
+
     #[test]
     fn garbage_is_a_decode_error() {
         let err = decode::<GeneralizeRequest>(Format::Protobuf, &[0xff, 0xff, 0xff]).unwrap_err();

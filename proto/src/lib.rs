@@ -7,8 +7,16 @@
 pub mod codec;
 pub mod keys;
 
-/// Generated types of package `dmplab.v1`.
-#[allow(clippy::all, clippy::pedantic, missing_docs)]
+/// Generated types of package `dmplab.v1`. Their doc comments are the `.proto` file's comments,
+/// written for protobuf readers (`<task>` is a key placeholder there, `[3]` an index), so rustdoc's
+/// HTML and link checks do not apply to them.
+#[allow(
+    clippy::all,
+    clippy::pedantic,
+    missing_docs,
+    rustdoc::invalid_html_tags,
+    rustdoc::broken_intra_doc_links
+)]
 pub mod v1 {
     include!(concat!(env!("OUT_DIR"), "/dmplab.v1.rs"));
     include!(concat!(env!("OUT_DIR"), "/dmplab.v1.serde.rs"));

@@ -2,9 +2,9 @@
 ``robot = "hoap"``), its ExecutionFeedback stream on dmplab/robots/hoap/feedback and its
 ExecutionReport on dmplab/robots/hoap/report.
 
-This needs the robot agents of issue 6 inside `dmplab up` (agents ``arm``, ``hoap``,
-``humanoid``, each publishing feedback at about 50 Hz while executing and one report per
-request) and a seeded HOAP reaching task; until they land, this test fails by design.
+This needs the robot agents inside `dmplab up` (agents ``arm``, ``hoap``, ``humanoid``, each
+publishing feedback at about 50 Hz while executing and one report per request) and a seeded
+HOAP reaching task; without them the test fails.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def hoap_reach_task(client) -> str:
         if low.startswith("hoap") and "reach" in low:
             return name
     pytest.fail(
-        f"no HOAP reaching task is seeded (tasks: {names}): the robot agents of issue 6 are not in `dmplab up` yet"
+        f"no HOAP reaching task is seeded (tasks: {names}): `dmplab up` must seed one"
     )
 
 

@@ -1,4 +1,4 @@
-//! Agent benchmarks (issue 6): one servo tick of the 7-DOF humanoid including the goal update
+//! Agent benchmarks: one servo tick of the 7-DOF humanoid including the goal update
 //! through the GPR goal model (target <= 5 us), and one re-generalization of the shape weights
 //! w from the humanoid's reaching library (what the agent does when the object moves far).
 //!

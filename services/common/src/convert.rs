@@ -260,7 +260,7 @@ pub fn example_from_wire(
     })
 }
 
-/// Maps a math error to a wire error. `prefix` qualifies the field (e.g. "demonstrations[3]");
+/// Maps a math error to a wire error. `prefix` qualifies the field (e.g. `"demonstrations[3]"`);
 /// `ids` names examples by index (for OUTSIDE_SUPPORT and DUPLICATE_QUERY).
 pub fn from_dmp(e: &dmp::Error, prefix: &str, ids: &[String]) -> v1::Error {
     use dmp::Error as E;

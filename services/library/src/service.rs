@@ -13,7 +13,8 @@ use tracing::{info, warn};
 use zenoh::Session;
 use zenoh::query::Query;
 
-/// A running library service; dropping it (or awaiting [`LibraryService::stopped`]) ends it.
+/// A running library service; dropping it ends it, [`LibraryService::stop`] ends it and waits
+/// until the database is closed.
 pub struct LibraryService {
     tasks: Vec<tokio::task::JoinHandle<()>>,
     store: Arc<Store>,
