@@ -46,7 +46,10 @@ pub use primitive::gains::Gains;
 pub use primitive::phase::{DiscretePhase, PeriodicPhase, wrap_angle};
 
 pub use regression::gpr::{Gp, GpFitOptions, GpHyper, GpMean, GpMeanOutput, MultiGp, Prediction};
-pub use regression::lwr::{GoalReading, LocalModel, Metric, coordinate_spacing, tricube};
+pub use regression::lwr::{
+    COORDINATE_TOLERANCE, GoalReading, LocalModel, Metric, coordinate_spacing, query_scales,
+    tricube,
+};
 pub use regression::normal::{BandMatrix, NormalEquations, add_weighted};
 pub use regression::rls::Rls;
 

@@ -3,6 +3,12 @@
 
 use crate::error::{Error, Result};
 
+/// Relative tolerance under which two query coordinates count as the same value: `1e-9` of the
+/// coordinate's magnitude (the larger of its largest absolute value and its spread). Coordinates
+/// computed by different arithmetic (a target from forward kinematics, a grid from `lo + k h`)
+/// agree only to a few ulps; without merging them, two examples 7e-15 apart count as a gap.
+pub const COORDINATE_TOLERANCE: f64 = 1e-9;
+
 /// The tricube kernel of eq (13): `(1 - |d|^3)^3` for `|d| < 1`, else 0. Finite support and
 /// continuous first and second derivatives, so the generalized parameters are twice
 /// continuously differentiable in the query.
@@ -17,8 +23,34 @@ pub fn tricube(d: f64) -> f64 {
     }
 }
 
+/// The distinct values of coordinate `dim`, sorted, with values closer than
+/// [`COORDINATE_TOLERANCE`] (relative) to their predecessor merged into one (their mean).
+fn distinct_values(queries: &[Vec<f64>], dim: usize) -> Vec<f64> {
+    let mut values: Vec<f64> = queries.iter().map(|q| q[dim]).collect();
+    values.sort_by(f64::total_cmp);
+    let (Some(&lo), Some(&hi)) = (values.first(), values.last()) else {
+        return values;
+    };
+    let tol = COORDINATE_TOLERANCE * lo.abs().max(hi.abs()).max(hi - lo);
+    let mut merged: Vec<f64> = Vec::new();
+    let (mut sum, mut count, mut last) = (0.0, 0usize, f64::NAN);
+    for v in values {
+        if count > 0 && v - last > tol {
+            merged.push(sum / count as f64);
+            (sum, count) = (0.0, 0);
+        }
+        sum += v;
+        count += 1;
+        last = v;
+    }
+    if count > 0 {
+        merged.push(sum / count as f64);
+    }
+    merged
+}
+
 /// Per-dimension spacing of the example queries: `max_j min_k |q_{j,i} - q_{k,i}|` over pairs
-/// whose coordinates differ.
+/// whose coordinates differ (beyond round-off, [`COORDINATE_TOLERANCE`]).
 ///
 /// Eq (15) read literally takes the minimum over all k, including examples that share the
 /// coordinate (every example shares its own, and on a grid many share each row), which gives 0
@@ -27,10 +59,11 @@ pub fn tricube(d: f64) -> f64 {
 /// spacings, which is what makes the paper's `c ~ 2.2` and "about 4^n active examples"
 /// consistent. A dimension along which all examples agree has no spacing: `None` (the metric
 /// then ignores it; such a library cannot tell queries apart along it anyway).
+///
+/// This is the grid reading only: on scattered queries every coordinate is distinct and the
+/// gaps shrink like `1/M` instead of `M^(-1/n)`. [`query_scales`] corrects for that.
 pub fn coordinate_spacing(queries: &[Vec<f64>], dim: usize) -> Option<f64> {
-    let mut values: Vec<f64> = queries.iter().map(|q| q[dim]).collect();
-    values.sort_by(f64::total_cmp);
-    values.dedup();
+    let values = distinct_values(queries, dim);
     if values.len() < 2 {
         return None;
     }
@@ -49,6 +82,86 @@ pub fn coordinate_spacing(queries: &[Vec<f64>], dim: usize) -> Option<f64> {
     Some(spacing)
 }
 
+/// The per-dimension scales of eq (15) without the bandwidth (`a_i / c`), for grids and for
+/// scattered queries alike: the grid spacing of [`coordinate_spacing`], stretched by the same
+/// factor `h >= 1` in every dimension so that every example has a neighbour within one unit.
+///
+/// # Why
+/// Eq (15) makes `c` count spacings: `a_i = c s_i` with `s_i` the largest nearest gap along
+/// dimension i, so that with `c > 1` every example's nearest neighbours along each axis lie in
+/// the kernel support. That reading needs examples to share coordinates (a grid): on scattered
+/// queries every coordinate is distinct, `s_i` measures the gap between two unrelated examples
+/// that happen to have close i-th coordinates, and the support shrinks until most queries see
+/// no example at all.
+///
+/// The property behind the grid reading is the *fill distance* of the examples in the metric of
+/// eq (14) with `D = diag(1/s_i)`: `h = max_j min_{k != j} ||D (q_j - q_k)||`, the distance from
+/// the most isolated example to its nearest neighbour. On a tensor grid (regular or not along
+/// each axis) `h <= 1`: every example's neighbours along each axis are at most one unit away,
+/// since `s_i` is the largest such gap (a grid with holes keeps `h <= 1` unless an example loses
+/// all its axis neighbours). On scattered queries `h >> 1` and measures how far the 1-D gaps
+/// underestimate the spacing. So the scales are `s_i max(1, h)`: on grids exactly the grid
+/// reading (`h` within [`COORDINATE_TOLERANCE`] of 1 counts as 1, so round-off cannot stretch),
+/// on scattered queries the smallest isotropic stretch of the per-axis gaps
+/// after which every example has a neighbour within distance 1, i.e. `c > 1` again means "every
+/// example reaches its nearest neighbour", the meaning `c` has on a grid. The ratio between
+/// dimensions still comes from the per-axis gaps (a maximum of gaps, a stable statistic).
+///
+/// Cost: `O(n M log M)` for the gaps plus a sorted sweep for the nearest neighbours, `O(M^2 n)`
+/// in the worst case and close to `O(M^1.5 n)` for spread-out queries; computed once per library.
+pub fn query_scales(queries: &[Vec<f64>]) -> Vec<Option<f64>> {
+    let dims = queries.first().map_or(0, Vec::len);
+    let spacing: Vec<Option<f64>> = (0..dims).map(|i| coordinate_spacing(queries, i)).collect();
+    let h = fill_distance(queries, &spacing);
+    let stretch = if h > 1.0 + COORDINATE_TOLERANCE {
+        h
+    } else {
+        1.0
+    };
+    spacing.iter().map(|s| s.map(|s| s * stretch)).collect()
+}
+
+/// `max_j min_{k != j} ||D (q_j - q_k)||` with `D = diag(1/s_i)` over the dimensions with a
+/// spacing (0 without any, or with fewer than two examples). A sweep over the examples sorted by
+/// their first scaled coordinate: the search for j's neighbour stops once that coordinate alone
+/// is farther than the best distance found.
+fn fill_distance(queries: &[Vec<f64>], spacing: &[Option<f64>]) -> f64 {
+    let active: Vec<(usize, f64)> = spacing
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| s.map(|s| (i, 1.0 / s)))
+        .collect();
+    if active.is_empty() || queries.len() < 2 {
+        return 0.0;
+    }
+    let mut scaled: Vec<Vec<f64>> = queries
+        .iter()
+        .map(|q| active.iter().map(|&(i, w)| q[i] * w).collect())
+        .collect();
+    scaled.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let dist2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>();
+    let mut fill: f64 = 0.0;
+    for j in 0..scaled.len() {
+        let mut best = f64::INFINITY;
+        for k in (j + 1)..scaled.len() {
+            let d0 = scaled[k][0] - scaled[j][0];
+            if d0 * d0 >= best {
+                break;
+            }
+            best = best.min(dist2(&scaled[j], &scaled[k]));
+        }
+        for k in (0..j).rev() {
+            let d0 = scaled[j][0] - scaled[k][0];
+            if d0 * d0 >= best {
+                break;
+            }
+            best = best.min(dist2(&scaled[j], &scaled[k]));
+        }
+        fill = fill.max(best);
+    }
+    fill.sqrt()
+}
+
 /// The weighted Euclidean metric of eq (14), `d(q, q_k) = ||D (q - q_k)||`, `D = diag(1/a_i)`,
 /// stored as the inverse scales `1/a_i` (0 for a dimension without spacing).
 #[derive(Debug, Clone, PartialEq)]
@@ -59,11 +172,11 @@ pub struct Metric {
 }
 
 impl Metric {
-    /// Eq (15) with bandwidth `c` over the example queries.
+    /// Eq (15) with bandwidth `c` over the example queries, with the scales of
+    /// [`query_scales`] (today's grid spacing on grids, the fill-distance stretch on scattered
+    /// queries).
     pub fn new(queries: &[Vec<f64>], bandwidth: f64) -> Result<Self> {
-        let dims = queries.first().map_or(0, Vec::len);
-        let spacing = (0..dims).map(|i| coordinate_spacing(queries, i)).collect();
-        Self::from_spacing(spacing, bandwidth)
+        Self::from_spacing(query_scales(queries), bandwidth)
     }
 
     fn from_spacing(spacing: Vec<Option<f64>>, bandwidth: f64) -> Result<Self> {
@@ -86,6 +199,12 @@ impl Metric {
 
     pub fn bandwidth(&self) -> f64 {
         self.bandwidth
+    }
+
+    /// `a_i / c`, the scales without the bandwidth ([`query_scales`]; `None` for a dimension
+    /// without spacing).
+    pub fn spacing(&self) -> &[Option<f64>] {
+        &self.spacing
     }
 
     /// `a_i` of eq (15) (`None` for a dimension without spacing).
@@ -156,6 +275,97 @@ mod tests {
         // Nearest gaps: 0.1, 0.1, 0.05, 0.05 -> max 0.1.
         assert!((coordinate_spacing(&q, 0).unwrap() - 0.1).abs() < 1e-12);
         assert_eq!(coordinate_spacing(&[vec![1.0], vec![1.0]], 0), None);
+    }
+
+    fn grid(jitter: f64) -> Vec<Vec<f64>> {
+        let mut q = vec![];
+        for i in 0..5 {
+            for j in 0..9 {
+                // Alternating round-off-sized offsets, as coordinates computed by different
+                // arithmetic have.
+                let e = if (i + j) % 2 == 0 { jitter } else { -jitter };
+                q.push(vec![0.2 + 0.1 * i as f64 + e, -0.5 + 0.1 * j as f64 - e]);
+            }
+        }
+        q
+    }
+
+    /// Deterministic uniform numbers in [0, 1) (a 64-bit LCG, Knuth's MMIX constants).
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn scales_on_a_grid_equal_the_grid_spacing_exactly() {
+        let q = grid(0.0);
+        let scales = query_scales(&q);
+        for (dim, s) in scales.iter().enumerate() {
+            assert_eq!(*s, coordinate_spacing(&q, dim));
+            assert!((s.unwrap() - 0.1).abs() < 1e-12);
+        }
+        assert_eq!(Metric::new(&q, 2.2).unwrap().spacing(), &scales[..]);
+    }
+
+    #[test]
+    fn round_off_jitter_neither_opens_a_gap_nor_stretches_the_scales() {
+        let clean = query_scales(&grid(0.0));
+        let jittered = grid(1e-14);
+        let scales = query_scales(&jittered);
+        for (dim, (s, c)) in scales.iter().zip(&clean).enumerate() {
+            let (s, c) = (s.unwrap(), c.unwrap());
+            assert!((s - c).abs() < 1e-12, "dim {dim}: {s} vs clean {c}");
+            // The gap reading on its own merges the twins too.
+            let gap = coordinate_spacing(&jittered, dim).unwrap();
+            assert!((gap - c).abs() < 1e-12, "dim {dim}: gap {gap}");
+        }
+    }
+
+    #[test]
+    fn scattered_queries_get_a_grid_like_scale_where_the_gap_reading_collapses() {
+        let mut state = 7;
+        let m = 45;
+        let q: Vec<Vec<f64>> = (0..m)
+            .map(|_| {
+                vec![
+                    0.2 + 0.4 * uniform(&mut state),
+                    -0.5 + 0.8 * uniform(&mut state),
+                ]
+            })
+            .collect();
+        let scales: Vec<f64> = query_scales(&q).into_iter().map(Option::unwrap).collect();
+        // A 45-example grid over the same area has about 0.4 / 4 = 0.8 / 8 = 0.1 spacing.
+        for (dim, s) in scales.iter().enumerate() {
+            assert!((0.05..0.3).contains(s), "dim {dim}: scale {s}");
+            let gap = coordinate_spacing(&q, dim).unwrap();
+            assert!(
+                *s > 2.0 * gap,
+                "dim {dim}: the gap reading {gap} did not collapse"
+            );
+        }
+        // At c = 1 every example reaches its nearest neighbour (one unit), and one example's
+        // nearest neighbour is exactly there: the meaning c has on a grid.
+        let metric = Metric::new(&q, 1.0).unwrap();
+        let nearest: Vec<f64> = (0..m)
+            .map(|j| {
+                (0..m)
+                    .filter(|&k| k != j)
+                    .map(|k| metric.distance(&q[j], &q[k]))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        let fill = nearest.iter().fold(0.0_f64, |a, &d| a.max(d));
+        assert!((fill - 1.0).abs() < 1e-12, "fill distance {fill}");
+        // With the paper's c = 2.2 every example sees several neighbours.
+        let wide = Metric::new(&q, 2.2).unwrap();
+        for j in 0..m {
+            let inside = (0..m)
+                .filter(|&k| k != j && wide.distance(&q[j], &q[k]) < 1.0)
+                .count();
+            assert!(inside >= 2, "example {j}: {inside} neighbours");
+        }
     }
 
     #[test]

@@ -53,6 +53,6 @@ mod solve;
 pub(crate) mod statistics;
 
 pub(crate) use metric::check_bandwidth;
-pub use metric::{Metric, coordinate_spacing, tricube};
+pub use metric::{COORDINATE_TOLERANCE, Metric, coordinate_spacing, query_scales, tricube};
 pub(crate) use solve::LocalRegression;
 pub use solve::{GoalReading, LocalModel};
