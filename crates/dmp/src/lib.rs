@@ -59,7 +59,10 @@ pub use online::frequency_estimator::{EstimatorConfig, FrequencyEstimator};
 pub use online::oscillator_pool::AdaptiveOscillators;
 pub use online::periodic_learner::{OnlinePeriodicConfig, OnlinePeriodicLearner};
 
-pub use generalize::bandwidth::{BandwidthCurve, BandwidthPoint, validation_curve};
+pub use generalize::bandwidth::{
+    AutoBandwidth, BandwidthCurve, BandwidthMethod, BandwidthPoint, BandwidthSelection,
+    geometric_candidates, leave_one_out_curve, validation_curve,
+};
 pub use generalize::evaluate::{TrajectoryError, trajectory_error};
 pub use generalize::hull::QueryHull;
 pub use generalize::library::{

@@ -167,6 +167,7 @@ impl CartesianLibrary {
                 },
                 bandwidth: config.bandwidth,
                 gp: config.gp.clone(),
+                auto_bandwidth: None,
             },
         )?;
         let basis = DiscreteBasis::new(config.n_basis, config.gains.alpha_x)?;

@@ -3,6 +3,7 @@
 //! data of its figures ([`Outcome`]) and writes nothing: [`crate::Experiment::run`] hands the
 //! data to [`crate::figures`].
 
+pub mod auto_bandwidth;
 pub mod bandwidth;
 pub mod one_shot;
 pub mod periodic;

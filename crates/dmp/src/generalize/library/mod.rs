@@ -15,6 +15,9 @@
 //! benchmarks to compare against.
 
 use crate::error::{Error, Result, check_finite};
+use crate::generalize::bandwidth::{
+    AutoBandwidth, BandwidthMethod, BandwidthSelection, leave_one_out_curve,
+};
 use crate::generalize::hull::QueryHull;
 use crate::motion::trajectory::Trajectory;
 use crate::primitive::basis::{DiscreteBasis, PeriodicBasis};
@@ -67,8 +70,14 @@ pub struct LibraryConfig {
     pub gains: Gains,
     pub kind: LibraryKind,
     /// Default bandwidth `c` of eq (15); a query may override it. The paper's optimum is 2.2.
+    /// With [`LibraryConfig::auto_bandwidth`] set, the library replaces it by the c it chose
+    /// ([`TaskLibrary::config`] then reports the chosen c).
     pub bandwidth: f64,
     pub gp: GpFitOptions,
+    /// `Some`: the library chooses its default c itself, by leave-one-out cross-validation over
+    /// its own examples ([`leave_one_out_curve`]); `None` (the default): `bandwidth` as given.
+    /// Either way an explicit [`QueryOptions::bandwidth`] wins for that query.
+    pub auto_bandwidth: Option<AutoBandwidth>,
 }
 
 impl LibraryConfig {
@@ -78,6 +87,7 @@ impl LibraryConfig {
             kind: LibraryKind::Discrete { n_basis },
             bandwidth: 2.2,
             gp: GpFitOptions::default(),
+            auto_bandwidth: None,
         }
     }
 
@@ -90,7 +100,16 @@ impl LibraryConfig {
             },
             bandwidth: 2.2,
             gp: GpFitOptions::default(),
+            auto_bandwidth: None,
         }
+    }
+
+    /// The same configuration with the bandwidth chosen by the library
+    /// ([`AutoBandwidth::default`]: leave-one-out over geometric candidates 0.4..5).
+    #[must_use]
+    pub fn with_auto_bandwidth(mut self) -> Self {
+        self.auto_bandwidth = Some(AutoBandwidth::default());
+        self
     }
 
     fn n_basis(&self) -> usize {
@@ -191,6 +210,8 @@ pub struct TaskLibrary {
     hull: QueryHull,
     discrete_basis: Option<DiscreteBasis>,
     periodic_basis: Option<PeriodicBasis>,
+    /// How the default c came about (given, or chosen with its curve).
+    bandwidth_selection: BandwidthSelection,
 }
 
 impl TaskLibrary {
@@ -278,23 +299,14 @@ impl TaskLibrary {
             }
         };
 
-        // GPR outputs: goals per DOF, then tau or Omega, then extras.
-        let stats = &lwr.stats;
-        let mut outputs: Vec<Vec<f64>> = (0..dofs)
-            .map(|d| stats.iter().map(|s| s.goal[d]).collect())
-            .collect();
-        outputs.push(
-            examples
-                .iter()
-                .zip(stats)
-                .map(|(e, s)| e.periodic.map_or(s.tau, |p| p.omega))
-                .collect(),
-        );
-        for x in 0..n_extras {
-            outputs.push(examples.iter().map(|e| e.extras[x]).collect());
-        }
+        let outputs = gpr_outputs(&examples, &lwr, dofs);
         let gp = MultiGp::fit(lwr.queries(), &outputs, &config.gp)?;
-        Ok(Self {
+        let bandwidth_selection = BandwidthSelection {
+            c: config.bandwidth,
+            method: BandwidthMethod::Fixed,
+            curve: None,
+        };
+        let mut library = Self {
             config,
             examples,
             dofs,
@@ -303,7 +315,28 @@ impl TaskLibrary {
             hull,
             discrete_basis,
             periodic_basis,
-        })
+            bandwidth_selection,
+        };
+        // Leave-one-out needs a second example to predict from; a single example keeps the
+        // given c.
+        if let Some(auto) = library.config.auto_bandwidth.clone()
+            && library.len() >= 2
+        {
+            let curve = leave_one_out_curve(&library, &auto)?;
+            library.lwr.set_bandwidth(curve.best)?;
+            library.config.bandwidth = curve.best;
+            library.bandwidth_selection = BandwidthSelection {
+                c: curve.best,
+                method: BandwidthMethod::LeaveOneOut,
+                curve: Some(curve),
+            };
+        }
+        Ok(library)
+    }
+
+    /// The default bandwidth c in force and how it was chosen.
+    pub fn bandwidth_selection(&self) -> &BandwidthSelection {
+        &self.bandwidth_selection
     }
 
     pub fn config(&self) -> &LibraryConfig {
@@ -361,8 +394,70 @@ impl TaskLibrary {
         let used = self.kernel_weights(q, opts.bandwidth)?;
         let predictions = self.predict_outputs(q, opts.variance)?;
         let d = self.dofs;
-        let goal: Vec<f64> = predictions[..d].iter().map(|p| p.mean).collect();
-        let timing = predictions[d].mean;
+        let means: Vec<f64> = predictions[..=d].iter().map(|p| p.mean).collect();
+        let policy = self.policy(q, &used, &means, opts)?;
+        Ok(Generalized {
+            policy,
+            extras: predictions[d + 1..].iter().map(|p| p.mean).collect(),
+            goal_variance: predictions[..d].iter().map(|p| p.variance).collect(),
+            timing_variance: predictions[d].variance,
+            extras_variance: predictions[d + 1..].iter().map(|p| p.variance).collect(),
+            used,
+            inside_hull: self.hull.contains(q),
+        })
+    }
+
+    /// The policy example `k` gets from the other examples (leave-one-out): kernel weights at
+    /// bandwidth `c` without k itself, GPR means `loo` (per output, per example; see
+    /// [`TaskLibrary::gpr_leave_one_out`]). `None` if no other example is in the support.
+    pub(crate) fn leave_one_out_policy(
+        &self,
+        k: usize,
+        c: f64,
+        loo: &[Vec<f64>],
+        opts: &QueryOptions,
+    ) -> Result<Option<Policy>> {
+        let q = &self.examples[k].query;
+        let used: Vec<(usize, f64)> = match self.lwr.kernel_weights(q, Some(c)) {
+            Ok(used) => used.into_iter().filter(|u| u.0 != k).collect(),
+            Err(Error::OutsideSupport { .. }) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        if used.is_empty() {
+            return Ok(None);
+        }
+        let means: Vec<f64> = loo[..=self.dofs].iter().map(|o| o[k]).collect();
+        match self.policy(q, &used, &means, opts) {
+            Ok(policy) => Ok(Some(policy)),
+            Err(Error::Singular { .. }) | Err(Error::InvalidTau(_)) => Ok(None),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// GPR's leave-one-out means of every output at every example (goals, timing, extras;
+    /// hyperparameters fixed, see [`crate::Gp`]'s closed form).
+    pub(crate) fn gpr_leave_one_out(&self) -> Result<Vec<Vec<f64>>> {
+        let outputs = gpr_outputs(&self.examples, &self.lwr, self.dofs);
+        self.gp
+            .outputs()
+            .iter()
+            .zip(&outputs)
+            .map(|(gp, y)| gp.leave_one_out_means(y))
+            .collect()
+    }
+
+    /// The DMP for query `q` from the examples `used` (with their kernel weights) and the GPR
+    /// means `means` of the goals and the timing (tau or Omega).
+    fn policy(
+        &self,
+        q: &[f64],
+        used: &[(usize, f64)],
+        means: &[f64],
+        opts: &QueryOptions,
+    ) -> Result<Policy> {
+        let d = self.dofs;
+        let goal: Vec<f64> = means[..d].to_vec();
+        let timing = means[d];
         if !(timing.is_finite() && timing > 0.0) {
             // GPR extrapolating far outside the data can predict a non-positive duration.
             return Err(Error::InvalidTau(timing));
@@ -371,10 +466,8 @@ impl TaskLibrary {
             LibraryKind::Discrete { .. } => timing,
             LibraryKind::Periodic { .. } => 1.0 / timing,
         };
-        let weights = self
-            .lwr
-            .solve(q, &used, &goal, tau, opts.goal, opts.local)?;
-        let policy = match (&self.discrete_basis, &self.periodic_basis) {
+        let weights = self.lwr.solve(q, used, &goal, tau, opts.goal, opts.local)?;
+        Ok(match (&self.discrete_basis, &self.periodic_basis) {
             (Some(basis), _) => {
                 let total: f64 = used.iter().map(|u| u.1).sum();
                 let start = (0..d)
@@ -403,15 +496,6 @@ impl TaskLibrary {
                 0.0,
             )?),
             (None, None) => unreachable!("a library has one basis"),
-        };
-        Ok(Generalized {
-            policy,
-            extras: predictions[d + 1..].iter().map(|p| p.mean).collect(),
-            goal_variance: predictions[..d].iter().map(|p| p.variance).collect(),
-            timing_variance: predictions[d].variance,
-            extras_variance: predictions[d + 1..].iter().map(|p| p.variance).collect(),
-            used,
-            inside_hull: self.hull.contains(q),
         })
     }
 
@@ -430,6 +514,26 @@ impl TaskLibrary {
             })
             .collect())
     }
+}
+
+/// The outputs GPR regresses (Section II-D): goals per DOF, then tau or Omega, then extras.
+fn gpr_outputs(examples: &[Example], lwr: &LocalRegression, dofs: usize) -> Vec<Vec<f64>> {
+    let stats = &lwr.stats;
+    let mut outputs: Vec<Vec<f64>> = (0..dofs)
+        .map(|d| stats.iter().map(|s| s.goal[d]).collect())
+        .collect();
+    outputs.push(
+        examples
+            .iter()
+            .zip(stats)
+            .map(|(e, s)| e.periodic.map_or(s.tau, |p| p.omega))
+            .collect(),
+    );
+    let n_extras = examples.first().map_or(0, |e| e.extras.len());
+    for x in 0..n_extras {
+        outputs.push(examples.iter().map(|e| e.extras[x]).collect());
+    }
+    outputs
 }
 
 fn check_forgetting(lambda: f64) -> Result<()> {

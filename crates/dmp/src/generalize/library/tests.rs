@@ -1,4 +1,5 @@
 use super::*;
+use crate::generalize::bandwidth::AutoBandwidth;
 use crate::motion::integrate::{Integrator, StartState, rollout};
 use crate::motion::trajectory::minimum_jerk;
 use crate::primitive::dmp::{Primitive, Weights};
@@ -438,4 +439,85 @@ fn bad_input_gets_typed_errors() {
             ..
         })
     ));
+}
+
+/// GPR's closed-form leave-one-out means (R&W eq 5.12) equal the Gaussian conditional at q_k
+/// given the other examples (same hyperparameters and noise, prior mean = the mean of all M
+/// outputs, which the closed form keeps), solved directly.
+#[test]
+fn gpr_leave_one_out_means_equal_the_conditional_without_the_example() {
+    use faer::linalg::solvers::Solve;
+    let lib = reach_library(LibraryConfig::discrete(20));
+    let loo = lib.gpr_leave_one_out().unwrap();
+    let outputs = gpr_outputs(&lib.examples, &lib.lwr, lib.dofs);
+    let queries: Vec<&[f64]> = lib.examples().iter().map(|e| &e.query[..]).collect();
+    for (o, gp) in lib.gp().outputs().iter().enumerate() {
+        let y = &outputs[o];
+        let mean = y.iter().sum::<f64>() / y.len() as f64;
+        let noise = gp.noise_variance() + gp.jitter();
+        let h = gp.hyper();
+        for k in [0, 4, 8] {
+            let rest: Vec<usize> = (0..lib.len()).filter(|&j| j != k).collect();
+            let n = rest.len();
+            let kmat = faer::Mat::from_fn(n, n, |a, b| {
+                h.kernel(queries[rest[a]], queries[rest[b]]) + if a == b { noise } else { 0.0 }
+            });
+            let rhs = faer::Mat::from_fn(n, 1, |a, _| y[rest[a]] - mean);
+            let alpha = kmat.llt(faer::Side::Lower).unwrap().solve(&rhs);
+            let expected = mean
+                + (0..n)
+                    .map(|a| h.kernel(queries[k], queries[rest[a]]) * alpha[(a, 0)])
+                    .sum::<f64>();
+            let scale = y.iter().fold(0.0_f64, |a, v| a.max((v - mean).abs()));
+            assert!(
+                (loo[o][k] - expected).abs() <= 1e-6 * scale,
+                "output {o}, example {k}: {} vs {expected}",
+                loo[o][k]
+            );
+        }
+    }
+}
+
+/// A library asked to choose its bandwidth does so deterministically, reports the choice and
+/// the curve, makes it the default (config and metric), and an explicit per-query c still wins.
+#[test]
+fn auto_bandwidth_is_chosen_reported_and_overridable() {
+    let fixed = reach_library(LibraryConfig::discrete(20));
+    assert_eq!(fixed.bandwidth_selection().method, BandwidthMethod::Fixed);
+    assert_eq!(fixed.bandwidth_selection().c, 2.2);
+    let auto = reach_library(LibraryConfig::discrete(20).with_auto_bandwidth());
+    let again = reach_library(LibraryConfig::discrete(20).with_auto_bandwidth());
+    let sel = auto.bandwidth_selection();
+    assert_eq!(sel.method, BandwidthMethod::LeaveOneOut);
+    assert_eq!(sel.c, again.bandwidth_selection().c);
+    let curve = sel.curve.as_ref().unwrap();
+    assert_eq!(curve.best, sel.c);
+    assert_eq!(
+        curve.points.len(),
+        AutoBandwidth::default().candidates.len()
+    );
+    assert_eq!(auto.config().bandwidth, sel.c);
+    assert_eq!(auto.metric().bandwidth(), sel.c);
+    // A 1-D grid: below one spacing no held-out example has a neighbour in its support.
+    assert!(
+        curve
+            .points
+            .iter()
+            .filter(|p| p.c < 1.0)
+            .all(|p| p.unanswered == 9)
+    );
+    assert!(sel.c > 1.0 && sel.c < 5.0, "{}", sel.c);
+    let q = [0.43];
+    let explicit = QueryOptions {
+        bandwidth: Some(2.2),
+        ..QueryOptions::default()
+    };
+    assert_eq!(
+        auto.generalize(&q, &explicit).unwrap(),
+        fixed.generalize(&q, &explicit).unwrap()
+    );
+    assert_ne!(
+        auto.generalize(&q, &QueryOptions::default()).unwrap().used,
+        fixed.generalize(&q, &QueryOptions::default()).unwrap().used
+    );
 }

@@ -197,6 +197,27 @@ impl Gp {
         p.signal_var * s + self.mean
     }
 
+    /// Leave-one-out predictive means at the training queries with the hyperparameters fixed:
+    /// `mu_{-i} = y_i - z_i / [K_y^{-1}]_ii` (Rasmussen & Williams eq 5.12), where `y` are the
+    /// outputs the GP was built from. What GPR would have predicted at `q_i` without example i,
+    /// exactly for the Gaussian model and in `O(M^3)` for all i together instead of M refits
+    /// (the output mean stays that of all M examples, a negligible difference).
+    ///
+    /// `[K_y^{-1}]_ii = ||L^{-1} e_i||^2`: one forward substitution per training point.
+    pub(crate) fn leave_one_out_means(&self, y: &[f64]) -> Result<Vec<f64>> {
+        let m = self.len();
+        check_len("y", m, y.len())?;
+        let mut unit = vec![0.0; m];
+        let mut means = Vec::with_capacity(m);
+        for (i, (yi, zi)) in y.iter().zip(&self.z).enumerate() {
+            unit.iter_mut().for_each(|u| *u = 0.0);
+            unit[i] = 1.0;
+            let kinv_ii = latent_vtv(&[self], &mut unit)[0];
+            means.push(yi - zi / kinv_ii);
+        }
+        Ok(means)
+    }
+
     /// Hyperparameters in original units (fitted by ML-II or given to [`Gp::with_hyper`]).
     #[must_use]
     pub fn hyper(&self) -> &GpHyper {

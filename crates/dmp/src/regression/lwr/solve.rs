@@ -124,6 +124,12 @@ impl LocalRegression {
         &self.metric
     }
 
+    /// Makes `c` the library's default bandwidth (the scales of eq 15 stay).
+    pub(crate) fn set_bandwidth(&mut self, c: f64) -> Result<()> {
+        self.metric = self.metric.with_bandwidth(c)?;
+        Ok(())
+    }
+
     /// Kernel weights (eq 13) of every example in the support of `q`, or the typed error naming
     /// the nearest example when there is none. `q` must have been checked.
     pub(crate) fn kernel_weights(
