@@ -45,7 +45,9 @@ pub use primitive::fit::{PeriodicShape, fit_discrete, fit_periodic, forcing_targ
 pub use primitive::gains::Gains;
 pub use primitive::phase::{DiscretePhase, PeriodicPhase, wrap_angle};
 
-pub use regression::gpr::{Gp, GpFitOptions, GpHyper, GpMean, GpMeanOutput, MultiGp, Prediction};
+pub use regression::gpr::{
+    Gp, GpFitOptions, GpHyper, GpMean, GpMeanOutput, MultiGp, NoiseModel, Prediction,
+};
 pub use regression::lwr::{
     COORDINATE_TOLERANCE, GoalReading, LocalModel, Metric, coordinate_spacing, query_scales,
     tricube,

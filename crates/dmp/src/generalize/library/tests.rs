@@ -521,3 +521,25 @@ fn auto_bandwidth_is_chosen_reported_and_overridable() {
         fixed.generalize(&q, &QueryOptions::default()).unwrap().used
     );
 }
+
+/// A library whose goals are declared exact (`NoiseModel::Exact`) answers a training query with
+/// that example's own goal and duration (to 0.01 deg and 1e-4 s), since its GPR interpolates.
+#[test]
+fn exact_noise_model_returns_the_training_goals() {
+    let mut config = LibraryConfig::discrete(20);
+    config.gp.noise = crate::regression::gpr::NoiseModel::Exact;
+    let lib = reach_library(config);
+    for e in lib.examples() {
+        let answer = lib.generalize(&e.query, &QueryOptions::default()).unwrap();
+        let dmp = discrete(&answer.policy);
+        let last = e.trajectory.position(e.trajectory.len() - 1);
+        for (g, y) in dmp.goal().iter().zip(last) {
+            assert!(
+                (g - y).abs() < 0.01_f64.to_radians(),
+                "q = {:?}: {g} vs {y}",
+                e.query
+            );
+        }
+        assert!((dmp.tau() - e.trajectory.duration()).abs() < 1e-4);
+    }
+}

@@ -23,12 +23,42 @@ const LENGTH_SCALE_BOUNDS: (f64, f64) = (1e-2, 1e2);
 /// Upper end of the noise sd, relative to the output sd (all of the spread explained as noise).
 const NOISE_SD_MAX: f64 = 1.0;
 
+/// What the observation noise `sigma_n` of eq (35) models.
+///
+/// # Why a choice and not an estimate
+/// Section II-A extracts the goals and durations from the demonstrations themselves
+/// (`g = y_d(t_T)`, `tau = t_T`): they are exact, and a library asked at a training query
+/// should return that example's goal. ML-II does not: with the squared-exponential kernel and
+/// a constant mean, a smooth but non-stationary output (the elbow-up inverse kinematics of the
+/// reaching study bends sharply near the arm's base) is fitted best by a longer length scale
+/// plus "noise" that absorbs the misfit: 2.0e-3 rad on the reaching grid's first joint, so a
+/// training goal comes back 0.19 deg off. That is the true ML-II optimum, not a search failure
+/// (SciPy's L-BFGS-B from 75 starts finds the same, `crates/dmp/tests/gpr_ml2_reference.py`),
+/// and it beats the interpolating fit by 12 nats. Lowering the noise bound changes nothing
+/// (the optimum is interior), and no prior on the noise's size can tell misfit from real noise:
+/// the same grid with 1e-3 rad of real noise added gets a fitted 1.7e-3 rad. Without repeated
+/// demonstrations at one query the two are not identifiable from the data; the library's
+/// author knows which it is. Hence [`NoiseModel::Exact`] for outputs measured exactly, and
+/// [`NoiseModel::Fitted`] (the default, as before) for measured, noisy ones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum NoiseModel {
+    /// ML-II fits `sigma_n` inside `[min_noise_sd_rel, 1]` output sds with the other
+    /// hyperparameters.
+    #[default]
+    Fitted,
+    /// The outputs are exact: `sigma_n` is pinned at the floor `min_noise_sd_rel` output sds
+    /// (only there to keep `K + sigma_n^2 I` well conditioned) and ML-II fits the signal sd
+    /// and length scales. The GP then interpolates: a training query gets its own output back
+    /// to about `min_noise_sd_rel` output sds.
+    Exact,
+}
+
 /// Options of the ML-II hyperparameter search ([`Gp::fit`](crate::Gp::fit)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GpFitOptions {
     /// Number of deterministic starting points of the optimizer (at least 1). Start `r` uses
     /// length scales `c_r * range_i` with `c = 1, 1/2, 2, 1/4, 4, ...` and a noise sd of
-    /// `10^-(1 + r mod 3)` output sds; the best optimum wins.
+    /// `10^-(1 + r mod 3)` output sds (clamped to the noise box); the best optimum wins.
     pub restarts: usize,
     /// L-BFGS iterations per start.
     pub max_iterations: usize,
@@ -39,6 +69,8 @@ pub struct GpFitOptions {
     /// Lower bound of `sigma_n` relative to the output standard deviation, in `(0, 1)`. Without it
     /// noise-free data drive `sigma_n` to zero and the covariance matrix to singularity.
     pub min_noise_sd_rel: f64,
+    /// Fitted or exact outputs ([`NoiseModel`]).
+    pub noise: NoiseModel,
 }
 
 impl Default for GpFitOptions {
@@ -48,6 +80,7 @@ impl Default for GpFitOptions {
             max_iterations: 60,
             max_fit_points: 400,
             min_noise_sd_rel: 1e-6,
+            noise: NoiseModel::Fitted,
         }
     }
 }
@@ -200,7 +233,11 @@ pub(super) fn optimize_hyper(
     lo.extend(log_ranges.iter().map(|r| r + LENGTH_SCALE_BOUNDS.0.ln()));
     hi.extend(log_ranges.iter().map(|r| r + LENGTH_SCALE_BOUNDS.1.ln()));
     lo.push(noise_lo);
-    hi.push(NOISE_SD_MAX.ln());
+    hi.push(match opts.noise {
+        NoiseModel::Fitted => NOISE_SD_MAX.ln(),
+        // A zero-width box: the optimizer keeps the component frozen at the floor.
+        NoiseModel::Exact => noise_lo,
+    });
 
     let start = |r: usize| -> Vec<f64> {
         // Length-scale factors 1, 1/2, 2, 1/4, 4, ...; noise 0.1, 0.01, 0.001, 0.1, ...

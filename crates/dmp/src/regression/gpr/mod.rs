@@ -34,6 +34,9 @@
 //! * Large libraries use subset-of-data ML-II ([`GpFitOptions::max_fit_points`]); the final
 //!   factorization and all predictions use every training point.
 //! * Everything is deterministic: restarts use fixed starting points, no random numbers.
+//! * The noise `sigma_n` is fitted by default; outputs known to be exact pin it at the floor
+//!   ([`NoiseModel`] says why the data cannot decide). The search reaches SciPy's L-BFGS-B
+//!   optimum on the reaching datasets to within 1e-4 nats (`tests/gpr_ml2_reference.rs`).
 //!
 //! # Files
 //!
@@ -52,6 +55,6 @@ mod model;
 mod tests;
 
 pub use kernel::GpHyper;
-pub use likelihood::GpFitOptions;
+pub use likelihood::{GpFitOptions, NoiseModel};
 pub use mean::{GpMean, GpMeanOutput};
 pub use model::{Gp, MultiGp, Prediction};
