@@ -68,8 +68,8 @@ pub use generalize::bandwidth::{
 pub use generalize::evaluate::{TrajectoryError, trajectory_error};
 pub use generalize::hull::QueryHull;
 pub use generalize::library::{
-    Example, Generalized, LibraryConfig, LibraryKind, PeriodicTiming, QueryOptions, TaskLibrary,
-    Variant,
+    Example, Generalized, LibraryConfig, LibraryKind, PeriodicTiming, QueryOptions,
+    RepeatedQueries, TaskLibrary, Variant,
 };
 
 pub use motion::integrate::{Integrator, Rollout, StartState, Stepper, rollout};

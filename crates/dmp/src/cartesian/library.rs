@@ -168,6 +168,7 @@ impl CartesianLibrary {
                 bandwidth: config.bandwidth,
                 gp: config.gp.clone(),
                 auto_bandwidth: None,
+                repeated_queries: Default::default(),
             },
         )?;
         let basis = DiscreteBasis::new(config.n_basis, config.gains.alpha_x)?;

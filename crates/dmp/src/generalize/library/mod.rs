@@ -64,6 +64,20 @@ pub enum LibraryKind {
     },
 }
 
+/// What a library does with examples that share a query point (repeated demonstrations of
+/// the same situation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum RepeatedQueries {
+    /// Keep them all (the default): LWR weighs each like any example at that distance (eq 12
+    /// then fits the shape to all of them), GPR treats them as repeated noisy observations of
+    /// one function value ([`GpFitOptions::allow_repeated_queries`]), and leave-one-out
+    /// bandwidth selection holds out all examples at a query together.
+    #[default]
+    Keep,
+    /// Reject the library with [`Error::DuplicateQuery`].
+    Reject,
+}
+
 /// How a library is built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LibraryConfig {
@@ -78,6 +92,8 @@ pub struct LibraryConfig {
     /// its own examples ([`leave_one_out_curve`]); `None` (the default): `bandwidth` as given.
     /// Either way an explicit [`QueryOptions::bandwidth`] wins for that query.
     pub auto_bandwidth: Option<AutoBandwidth>,
+    /// Examples sharing a query point: kept (default) or rejected.
+    pub repeated_queries: RepeatedQueries,
 }
 
 impl LibraryConfig {
@@ -88,6 +104,7 @@ impl LibraryConfig {
             bandwidth: 2.2,
             gp: GpFitOptions::default(),
             auto_bandwidth: None,
+            repeated_queries: RepeatedQueries::Keep,
         }
     }
 
@@ -101,6 +118,7 @@ impl LibraryConfig {
             bandwidth: 2.2,
             gp: GpFitOptions::default(),
             auto_bandwidth: None,
+            repeated_queries: RepeatedQueries::Keep,
         }
     }
 
@@ -273,7 +291,9 @@ impl TaskLibrary {
             }
         }
         let queries: Vec<Vec<f64>> = examples.iter().map(|e| e.query.clone()).collect();
-        check_duplicates(&queries)?;
+        if config.repeated_queries == RepeatedQueries::Reject {
+            check_duplicates(&queries)?;
+        }
         let metric = Metric::new(&queries, config.bandwidth)?;
         let hull = QueryHull::new(&queries);
 
@@ -300,7 +320,12 @@ impl TaskLibrary {
         };
 
         let outputs = gpr_outputs(&examples, &lwr, dofs);
-        let gp = MultiGp::fit(lwr.queries(), &outputs, &config.gp)?;
+        let gp_options = GpFitOptions {
+            allow_repeated_queries: config.gp.allow_repeated_queries
+                || config.repeated_queries == RepeatedQueries::Keep,
+            ..config.gp.clone()
+        };
+        let gp = MultiGp::fit(lwr.queries(), &outputs, &gp_options)?;
         let bandwidth_selection = BandwidthSelection {
             c: config.bandwidth,
             method: BandwidthMethod::Fixed,
@@ -408,7 +433,8 @@ impl TaskLibrary {
     }
 
     /// The policy example `k` gets from the other examples (leave-one-out): kernel weights at
-    /// bandwidth `c` without k itself, GPR means `loo` (per output, per example; see
+    /// bandwidth `c` without k itself (nor examples at the same query), GPR means `loo` (per
+    /// output, per example; see
     /// [`TaskLibrary::gpr_leave_one_out`]). `None` if no other example is in the support.
     pub(crate) fn leave_one_out_policy(
         &self,
@@ -418,8 +444,13 @@ impl TaskLibrary {
         opts: &QueryOptions,
     ) -> Result<Option<Policy>> {
         let q = &self.examples[k].query;
+        // Repeated demonstrations of k's query are held out with it: otherwise k would be
+        // predicted from its twin whatever c is.
         let used: Vec<(usize, f64)> = match self.lwr.kernel_weights(q, Some(c)) {
-            Ok(used) => used.into_iter().filter(|u| u.0 != k).collect(),
+            Ok(used) => used
+                .into_iter()
+                .filter(|u| self.examples[u.0].query != *q)
+                .collect(),
             Err(Error::OutsideSupport { .. }) => return Ok(None),
             Err(e) => return Err(e),
         };
@@ -435,7 +466,9 @@ impl TaskLibrary {
     }
 
     /// GPR's leave-one-out means of every output at every example (goals, timing, extras;
-    /// hyperparameters fixed, see [`crate::Gp`]'s closed form).
+    /// hyperparameters fixed, see [`crate::Gp`]'s closed form). Only the example itself is left
+    /// out, also when it has repeats: these means are the same for every c, so they shift the
+    /// leave-one-out curve without reordering it.
     pub(crate) fn gpr_leave_one_out(&self) -> Result<Vec<Vec<f64>>> {
         let outputs = gpr_outputs(&self.examples, &self.lwr, self.dofs);
         self.gp

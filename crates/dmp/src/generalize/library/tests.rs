@@ -379,8 +379,12 @@ fn bad_input_gets_typed_errors() {
         TaskLibrary::new(vec![good(), wrong_dim], cfg.clone()),
         Err(Error::Inconsistent { index: 1, .. })
     ));
+    let rejecting = LibraryConfig {
+        repeated_queries: RepeatedQueries::Reject,
+        ..cfg.clone()
+    };
     assert!(matches!(
-        TaskLibrary::new(vec![good(), good()], cfg.clone()),
+        TaskLibrary::new(vec![good(), good()], rejecting),
         Err(Error::DuplicateQuery {
             first: 0,
             second: 1
@@ -542,4 +546,71 @@ fn exact_noise_model_returns_the_training_goals() {
         }
         assert!((dmp.tau() - e.trajectory.duration()).abs() < 1e-4);
     }
+}
+
+/// Two demonstrations at the same query (the second reaching 0.02 further on both DOFs) do not
+/// break the library: LWR weighs both equally at that query, GPR treats them as repeated noisy
+/// observations (its mean there lies between the two goals, its noise is fitted to their
+/// scatter), automatic bandwidth selection still answers, and `Reject` refuses them.
+#[test]
+fn repeated_demonstrations_are_weighed_and_averaged() {
+    let shifted = |q: f64| {
+        let mut e = reach_example(q, 0.01);
+        let dofs = e.trajectory.dofs();
+        let times = e.trajectory.times().to_vec();
+        let big_t = e.trajectory.duration();
+        let (mut p, mut v, mut a) = (vec![], vec![], vec![]);
+        for (j, &t) in times.iter().enumerate() {
+            let (dp, dv, da) = minimum_jerk(0.0, 0.02, big_t, t);
+            for d in 0..dofs {
+                p.push(e.trajectory.position(j)[d] + dp);
+                v.push(e.trajectory.velocity(j)[d] + dv);
+                a.push(e.trajectory.acceleration(j)[d] + da);
+            }
+        }
+        e.trajectory = Trajectory::new(times, dofs, p, v, a).unwrap();
+        e
+    };
+    let mut examples: Vec<Example> = (0..9)
+        .map(|k| reach_example(0.2 + 0.1 * k as f64, 0.01))
+        .collect();
+    examples.push(shifted(0.5));
+    let config = LibraryConfig::discrete(20);
+    let lib = TaskLibrary::new(examples.clone(), config.clone()).unwrap();
+    let twin = 9;
+    let original = 3; // q = 0.5
+    let answer = lib.generalize(&[0.5], &QueryOptions::default()).unwrap();
+    let weight = |k: usize| answer.used.iter().find(|u| u.0 == k).map(|u| u.1);
+    assert_eq!(weight(original), Some(1.0));
+    assert_eq!(weight(twin), Some(1.0));
+    let goal = discrete(&answer.policy).goal().to_vec();
+    for (d, g) in goal.iter().enumerate() {
+        let lo = examples[original]
+            .trajectory
+            .position(examples[original].trajectory.len() - 1)[d];
+        assert!(
+            *g > lo && *g < lo + 0.02,
+            "DOF {d}: {g} not between {lo} and {}",
+            lo + 0.02
+        );
+    }
+    // The scatter between the repeats (0.01 from their mean) is what the noise is fitted to.
+    let noise = lib.gp().outputs()[0].noise_variance().sqrt();
+    assert!(noise > 1e-3, "goal noise sd {noise}");
+    let auto = TaskLibrary::new(examples.clone(), config.clone().with_auto_bandwidth()).unwrap();
+    assert_eq!(
+        auto.bandwidth_selection().method,
+        BandwidthMethod::LeaveOneOut
+    );
+    let rejecting = LibraryConfig {
+        repeated_queries: RepeatedQueries::Reject,
+        ..config
+    };
+    assert!(matches!(
+        TaskLibrary::new(examples, rejecting),
+        Err(Error::DuplicateQuery {
+            first: 3,
+            second: 9
+        })
+    ));
 }

@@ -13,7 +13,9 @@ pub(super) struct QueryData {
 }
 
 impl QueryData {
-    pub(super) fn new<Q: AsRef<[f64]>>(queries: &[Q]) -> Result<QueryData> {
+    /// `allow_repeats`: accept identical queries (repeated noisy observations, which the noise
+    /// term of eq 35 keeps positive definite) instead of rejecting them.
+    pub(super) fn new<Q: AsRef<[f64]>>(queries: &[Q], allow_repeats: bool) -> Result<QueryData> {
         let first = queries
             .first()
             .ok_or(Error::Empty("GPR needs at least one training query"))?;
@@ -34,7 +36,9 @@ impl QueryData {
             }
             flat.extend_from_slice(q);
         }
-        check_duplicates(&flat, dim)?;
+        if !allow_repeats {
+            check_duplicates(&flat, dim)?;
+        }
         let mut ranges = Vec::with_capacity(dim);
         for i in 0..dim {
             let (lo, hi) = flat

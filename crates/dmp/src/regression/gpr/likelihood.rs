@@ -71,6 +71,14 @@ pub struct GpFitOptions {
     pub min_noise_sd_rel: f64,
     /// Fitted or exact outputs ([`NoiseModel`]).
     pub noise: NoiseModel,
+    /// Accept identical training queries as repeated observations of the same function value
+    /// (repeated demonstrations); `false` (the default) rejects them with
+    /// [`Error::DuplicateQuery`](crate::Error::DuplicateQuery). The GP is the exact one for
+    /// repeated noisy observations: nothing is merged, the noise term keeps `K + sigma_n^2 I`
+    /// positive definite, and the repeats' scatter is evidence ML-II fits the noise to. With
+    /// [`NoiseModel::Exact`] the noise stays at the floor and the mean at a repeated query is
+    /// the repeats' average (the small-noise limit).
+    pub allow_repeated_queries: bool,
 }
 
 impl Default for GpFitOptions {
@@ -81,6 +89,7 @@ impl Default for GpFitOptions {
             max_fit_points: 400,
             min_noise_sd_rel: 1e-6,
             noise: NoiseModel::Fitted,
+            allow_repeated_queries: false,
         }
     }
 }

@@ -73,11 +73,12 @@ impl Gp {
     /// # Errors
     /// [`Error::Empty`] without data, [`Error::LengthMismatch`] for ragged queries or a `y` of the
     /// wrong length, [`Error::NonFinite`] for NaN/inf (query indices are flat, row-major),
-    /// [`Error::DuplicateQuery`] for two identical queries, [`Error::InvalidParameter`] for bad
+    /// [`Error::DuplicateQuery`] for two identical queries (unless
+    /// [`GpFitOptions::allow_repeated_queries`]), [`Error::InvalidParameter`] for bad
     /// options, [`Error::Singular`] if the covariance cannot be factored even with jitter.
     pub fn fit<Q: AsRef<[f64]>>(queries: &[Q], y: &[f64], opts: &GpFitOptions) -> Result<Gp> {
         opts.validate()?;
-        let data = QueryData::new(queries)?;
+        let data = QueryData::new(queries, opts.allow_repeated_queries)?;
         Self::fit_validated(&data, y, opts)
     }
 
@@ -88,7 +89,7 @@ impl Gp {
     /// number of length scales and [`Error::NonFinite`] / [`Error::InvalidParameter`] for
     /// unusable hyperparameters.
     pub fn with_hyper<Q: AsRef<[f64]>>(queries: &[Q], y: &[f64], hyper: GpHyper) -> Result<Gp> {
-        let data = QueryData::new(queries)?;
+        let data = QueryData::new(queries, false)?;
         let out = Outputs::new(y, data.len())?;
         Self::build(&data, &out, hyper)
     }
@@ -305,7 +306,7 @@ impl MultiGp {
         if outputs.is_empty() {
             return Err(Error::Empty("GPR needs at least one output"));
         }
-        let data = QueryData::new(queries)?;
+        let data = QueryData::new(queries, opts.allow_repeated_queries)?;
         let outputs = outputs
             .iter()
             .map(|y| Gp::fit_validated(&data, y.as_ref(), opts))
@@ -327,7 +328,7 @@ impl MultiGp {
             return Err(Error::Empty("GPR needs at least one output"));
         }
         check_len("hypers", outputs.len(), hypers.len())?;
-        let data = QueryData::new(queries)?;
+        let data = QueryData::new(queries, false)?;
         let outputs = outputs
             .iter()
             .zip(hypers)

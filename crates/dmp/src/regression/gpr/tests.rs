@@ -46,7 +46,7 @@ fn random_data(m: usize, seed: u64) -> (Vec<Vec<f64>>, Vec<f64>) {
 #[test]
 fn analytic_gradient_matches_central_differences() {
     let (q, y) = random_data(30, 7);
-    let data = QueryData::new(&q).unwrap();
+    let data = QueryData::new(&q, false).unwrap();
     let out = Outputs::new(&y, q.len()).unwrap();
     let scaled: Vec<f64> = out.centred.iter().map(|v| v / out.scale).collect();
     let mut obj = NegLogMarginal {
@@ -169,7 +169,7 @@ fn variance_equals_a_triangular_solve_with_the_factor() {
     let (q, y0) = random_data(25, 5);
     let y1: Vec<f64> = q.iter().map(|p| p[0] - 2.0 * p[1]).collect();
     let m = MultiGp::fit(&q, &[&y0[..], &y1[..]], &GpFitOptions::default()).unwrap();
-    let data = QueryData::new(&q).unwrap();
+    let data = QueryData::new(&q, false).unwrap();
     for p in [[0.3, 0.4], [1.9, 0.9], [q[7][0], q[7][1]], [5.0, 5.0]] {
         let all = m.predict(&p).unwrap();
         for (gp, pr) in m.outputs().iter().zip(&all) {
@@ -541,4 +541,39 @@ fn gp_mean_rejects_bad_shapes_and_non_finite_values_with_typed_errors() {
     let none = GpMean::new(1, vec![0.0], vec![]).unwrap();
     assert!(none.is_empty());
     none.predict_mean_into(&[0.5], &mut []).unwrap();
+}
+
+/// Repeated observations at the same queries (every grid point twice, `f +- delta`) are
+/// accepted when allowed, fitted with a noise of about `delta` (their scatter), and the mean
+/// at a repeated query is close to f (the two observations average out); by default they are
+/// rejected.
+#[test]
+fn repeated_queries_are_noisy_observations_of_one_value() {
+    let q = grid(5, 5);
+    let delta = 0.01;
+    let twice: Vec<Vec<f64>> = q.iter().chain(&q).cloned().collect();
+    let y: Vec<f64> = q
+        .iter()
+        .map(|p| smooth(p) + delta)
+        .chain(q.iter().map(|p| smooth(p) - delta))
+        .collect();
+    assert!(matches!(
+        Gp::fit(&twice, &y, &GpFitOptions::default()),
+        Err(Error::DuplicateQuery { .. })
+    ));
+    let opts = GpFitOptions {
+        allow_repeated_queries: true,
+        ..GpFitOptions::default()
+    };
+    let gp = Gp::fit(&twice, &y, &opts).unwrap();
+    let sd = gp.noise_variance().sqrt();
+    assert!((0.5 * delta..2.0 * delta).contains(&sd), "noise sd {sd}");
+    for p in &q {
+        let m = gp.predict_mean(p).unwrap();
+        assert!(
+            (m - smooth(p)).abs() < 0.3 * delta,
+            "{p:?}: {m} vs {}",
+            smooth(p)
+        );
+    }
 }

@@ -24,7 +24,9 @@ pub fn tricube(d: f64) -> f64 {
 }
 
 /// The distinct values of coordinate `dim`, sorted, with values closer than
-/// [`COORDINATE_TOLERANCE`] (relative) to their predecessor merged into one (their mean).
+/// [`COORDINATE_TOLERANCE`] (relative) to their predecessor merged into one, represented by
+/// their median (a member of the cluster: coordinates that agree exactly keep their value bit
+/// for bit, so a clean grid gets exactly the gaps it had before merging).
 fn distinct_values(queries: &[Vec<f64>], dim: usize) -> Vec<f64> {
     let mut values: Vec<f64> = queries.iter().map(|q| q[dim]).collect();
     values.sort_by(f64::total_cmp);
@@ -33,18 +35,12 @@ fn distinct_values(queries: &[Vec<f64>], dim: usize) -> Vec<f64> {
     };
     let tol = COORDINATE_TOLERANCE * lo.abs().max(hi.abs()).max(hi - lo);
     let mut merged: Vec<f64> = Vec::new();
-    let (mut sum, mut count, mut last) = (0.0, 0usize, f64::NAN);
-    for v in values {
-        if count > 0 && v - last > tol {
-            merged.push(sum / count as f64);
-            (sum, count) = (0.0, 0);
+    let mut start = 0;
+    for end in 1..=values.len() {
+        if end == values.len() || values[end] - values[end - 1] > tol {
+            merged.push(values[(start + end - 1) / 2]);
+            start = end;
         }
-        sum += v;
-        count += 1;
-        last = v;
-    }
-    if count > 0 {
-        merged.push(sum / count as f64);
     }
     merged
 }
@@ -140,6 +136,10 @@ fn fill_distance(queries: &[Vec<f64>], spacing: &[Option<f64>]) -> f64 {
         .collect();
     scaled.sort_by(|a, b| a[0].total_cmp(&b[0]));
     let dist2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>();
+    // Neighbours at the same query (repeated demonstrations, up to round-off) do not count:
+    // the distance to the nearest *other* query is what the kernel has to bridge.
+    let same = COORDINATE_TOLERANCE * COORDINATE_TOLERANCE;
+    let nearer = |best: f64, d2: f64| if d2 > same { best.min(d2) } else { best };
     let mut fill: f64 = 0.0;
     for j in 0..scaled.len() {
         let mut best = f64::INFINITY;
@@ -148,16 +148,18 @@ fn fill_distance(queries: &[Vec<f64>], spacing: &[Option<f64>]) -> f64 {
             if d0 * d0 >= best {
                 break;
             }
-            best = best.min(dist2(&scaled[j], &scaled[k]));
+            best = nearer(best, dist2(&scaled[j], &scaled[k]));
         }
         for k in (0..j).rev() {
             let d0 = scaled[j][0] - scaled[k][0];
             if d0 * d0 >= best {
                 break;
             }
-            best = best.min(dist2(&scaled[j], &scaled[k]));
+            best = nearer(best, dist2(&scaled[j], &scaled[k]));
         }
-        fill = fill.max(best);
+        if best.is_finite() {
+            fill = fill.max(best);
+        }
     }
     fill.sqrt()
 }
@@ -366,6 +368,19 @@ mod tests {
                 .count();
             assert!(inside >= 2, "example {j}: {inside} neighbours");
         }
+    }
+
+    #[test]
+    fn repeated_queries_do_not_change_the_scales() {
+        let mut state = 3;
+        let q: Vec<Vec<f64>> = (0..30)
+            .map(|_| vec![uniform(&mut state), uniform(&mut state)])
+            .collect();
+        let twice: Vec<Vec<f64>> = q.iter().chain(&q).cloned().collect();
+        assert_eq!(query_scales(&twice), query_scales(&q));
+        let grid_twice: Vec<Vec<f64>> =
+            grid(0.0).into_iter().flat_map(|p| [p.clone(), p]).collect();
+        assert_eq!(query_scales(&grid_twice), query_scales(&grid(0.0)));
     }
 
     #[test]
