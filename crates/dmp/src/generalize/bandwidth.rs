@@ -59,31 +59,43 @@ pub fn validation_curve<V>(
             bandwidth: Some(c),
             ..options
         };
-        let (mut sum, mut answered, mut unanswered) = (0.0, 0usize, 0usize);
-        for item in validation {
-            match library.generalize(query(item), &opts) {
-                Ok(answer) => {
-                    sum += error(&answer, item)?;
-                    answered += 1;
-                }
-                Err(Error::OutsideSupport { .. }) | Err(Error::Singular { .. }) => unanswered += 1,
-                Err(e) => return Err(e),
-            }
-        }
-        points.push(BandwidthPoint {
-            c,
-            error: if answered > 0 {
-                sum / answered as f64
-            } else {
-                f64::NAN
-            },
-            unanswered,
-        });
+        let errors = validation
+            .iter()
+            .map(|item| match library.generalize(query(item), &opts) {
+                Ok(answer) => error(&answer, item).map(Some),
+                Err(Error::OutsideSupport { .. }) | Err(Error::Singular { .. }) => Ok(None),
+                Err(e) => Err(e),
+            });
+        points.push(mean_point(c, errors)?);
     }
     curve_from_points(
         points,
         "no candidate bandwidth answered every validation query",
     )
+}
+
+/// The point of the curve at `c`: the mean of the answered items' errors (`Some`), the
+/// unanswered ones (`None`) counted.
+fn mean_point(c: f64, errors: impl Iterator<Item = Result<Option<f64>>>) -> Result<BandwidthPoint> {
+    let (mut sum, mut answered, mut unanswered) = (0.0, 0usize, 0usize);
+    for e in errors {
+        match e? {
+            Some(e) => {
+                sum += e;
+                answered += 1;
+            }
+            None => unanswered += 1,
+        }
+    }
+    Ok(BandwidthPoint {
+        c,
+        error: if answered > 0 {
+            sum / answered as f64
+        } else {
+            f64::NAN
+        },
+        unanswered,
+    })
 }
 
 /// The best c and the local minima of a curve; `none_complete` is the error when no point
@@ -223,25 +235,16 @@ pub fn leave_one_out_curve(library: &TaskLibrary, auto: &AutoBandwidth) -> Resul
     };
     let mut points = Vec::with_capacity(auto.candidates.len());
     for &c in &auto.candidates {
-        let (mut sum, mut answered, mut unanswered) = (0.0, 0usize, 0usize);
-        for (k, example) in library.examples().iter().enumerate() {
-            match library.leave_one_out_policy(k, c, &loo, &opts)? {
-                Some(policy) => {
-                    sum += trajectory_error(&policy, &example.trajectory, auto.integrator)?.average;
-                    answered += 1;
-                }
-                None => unanswered += 1,
-            }
-        }
-        points.push(BandwidthPoint {
-            c,
-            error: if answered > 0 {
-                sum / answered as f64
-            } else {
-                f64::NAN
-            },
-            unanswered,
+        let errors = library.examples().iter().enumerate().map(|(k, example)| {
+            library
+                .leave_one_out_policy(k, c, &loo, &opts)?
+                .map(|policy| {
+                    trajectory_error(&policy, &example.trajectory, auto.integrator)
+                        .map(|e| e.average)
+                })
+                .transpose()
         });
+        points.push(mean_point(c, errors)?);
     }
     let mut curve = curve_from_points(
         points,
