@@ -218,6 +218,33 @@ async fn bad_policies_are_rejected_with_their_reason() {
     );
 }
 
+/// A hostile policy (tau = 1e9 s, which would take a billion servo ticks to validate) is
+/// refused with INVALID_ARGUMENT naming tau and the agent's bound, and a valid policy sent right
+/// after it is executed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_hostile_policy_is_refused_by_its_bound_and_the_next_one_executes() {
+    let lab = lab("hostile").await;
+    let examples = seed(&lab, seed::hoap_reach).await;
+    let q = &in_between(&examples, 1)[0];
+    let good = request(&lab, "hoap-reach", q, "probe", "").await;
+    let mut hostile = good.clone();
+    hostile.request_id = "hostile".into();
+    hostile.tau = 1e9;
+    let mut valid = good;
+    valid.request_id = "valid".into();
+    publish_policy(&lab, "hoap", &hostile).await;
+    publish_policy(&lab, "hoap", &valid).await;
+
+    let r = report(&lab, "hostile").await;
+    assert_eq!(status(&r), ExecutionStatus::Rejected);
+    let e = r.error.unwrap();
+    assert_eq!(e.code, ErrorCode::InvalidArgument as i32);
+    assert_eq!(e.field, "tau");
+    assert!(e.message.contains("max_tau = 60 s"), "{}", e.message);
+    let r = report(&lab, "valid").await;
+    assert_eq!(status(&r), ExecutionStatus::Completed, "{}", r.message);
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_new_trajectory_preempts_and_starts_from_the_current_state() {
     let lab = lab("preempt").await;

@@ -4,7 +4,8 @@
 //! report per request.
 //!
 //! Module map: `robot` (which robot: model, servo rate, settings), `backend` (the driver trait
-//! and the simulated robot), `plan` (validation of a received policy, off the servo thread),
+//! and the simulated robot), `plan` (validation of a received policy, off the servo thread, bounded), `intake` (the
+//! order validated policies reach the servo thread in),
 //! `servo` (the real-time loop, stepping a `dmp::PolicyStepper`), `evaluate` (task
 //! outcomes: reach error, ball landing, drum height), `service` (the Zenoh shell; it embeds the
 //! generalizer's task-model cache to re-generalize on the robot). The simulated vision stream
@@ -13,6 +14,7 @@
 
 pub mod backend;
 pub mod evaluate;
+pub mod intake;
 pub mod plan;
 pub mod robot;
 pub mod service;

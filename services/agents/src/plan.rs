@@ -5,6 +5,13 @@
 //! from the state the execution will start from, checked against every position and velocity
 //! limit. A policy that would break a limit is rejected before the robot moves, naming the
 //! joint, the limit and the time.
+//!
+//! Validation is bounded ([`ValidationBounds`]): tau and omega are checked against a band a
+//! real lab would pick, the number of ticks of every integration is checked before it starts
+//! (nothing is allocated per tick), and the rollouts give up at a wall-time deadline or when the
+//! caller cancels them (a later policy superseded this one). A hostile policy (tau = 1e9 s, a
+//! tiny omega) is therefore refused in microseconds with INVALID_ARGUMENT naming the field and
+//! the bound, instead of holding the agent for hours.
 
 use crate::backend::{JointState, check_limits};
 use crate::evaluate::Outcome;
@@ -18,7 +25,8 @@ use dmplab_common::wire::error;
 use dmplab_proto::codec::Format;
 use dmplab_proto::v1::{self, ErrorCode};
 use dmplab_robots::{JointLimit, Kinematics};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 /// A validated policy, ready for the servo thread.
 #[derive(Debug, Clone)]
@@ -63,6 +71,9 @@ pub struct Approach {
 pub struct Rejection {
     pub error: v1::Error,
     pub limit: Option<v1::LimitEvent>,
+    /// Validation was cancelled by the caller (a later policy superseded this one): the policy
+    /// is not wrong, it was preempted before it started.
+    pub cancelled: bool,
 }
 
 impl Rejection {
@@ -70,11 +81,136 @@ impl Rejection {
         Box::new(Self {
             error: error(ErrorCode::InvalidArgument, message, field),
             limit: None,
+            cancelled: false,
         })
     }
 
     fn wire(error: v1::Error) -> Box<Self> {
-        Box::new(Self { error, limit: None })
+        Box::new(Self {
+            error,
+            limit: None,
+            cancelled: false,
+        })
+    }
+}
+
+/// What validation accepts and how much work it may do for one policy, so that a hostile
+/// policy is refused cheaply instead of holding the agent. Settable per agent
+/// ([`AgentSettings::validation`]); the defaults are what a lab running these robots would pick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidationBounds {
+    /// Longest discrete movement accepted: tau at most this (s). Default 60 s.
+    pub max_tau: f64,
+    /// Slowest periodic frequency Omega accepted (rad/s). Default 0.1 rad/s (a 63 s period).
+    pub min_omega: f64,
+    /// Fastest periodic frequency Omega accepted (rad/s). Default 200 rad/s (32 Hz).
+    pub max_omega: f64,
+    /// Most periods of a periodic policy the rollout check integrates (the limit cycle repeats,
+    /// so later periods repeat these). Default 4, the default number executed.
+    pub max_validated_cycles: f64,
+    /// Most servo ticks one integration of the validation may take (the approach move, the
+    /// limit-cycle join, the rollout), checked before it starts. Default 300 000 (5 min at
+    /// 1 kHz, a few hundred milliseconds of work).
+    pub max_ticks: usize,
+    /// Wall time after which validation gives up and rejects the policy. Default 2 s.
+    pub timeout: Duration,
+    /// Most policies validated at once; a policy arriving when this many are in flight cancels
+    /// the oldest (which the newcomer would preempt anyway). Default 2.
+    pub max_in_flight: usize,
+}
+
+impl Default for ValidationBounds {
+    fn default() -> Self {
+        Self {
+            max_tau: 60.0,
+            min_omega: 0.1,
+            max_omega: 200.0,
+            max_validated_cycles: 4.0,
+            max_ticks: 300_000,
+            timeout: Duration::from_secs(2),
+            max_in_flight: 2,
+        }
+    }
+}
+
+/// How often (in ticks) the rollouts look at the deadline and the cancel flag.
+const BUDGET_CHECK_EVERY: usize = 256;
+
+/// The wall-time deadline and cancel flag of one validation, checked by every rollout loop.
+struct Budget<'a> {
+    deadline: Instant,
+    timeout: Duration,
+    max_ticks: usize,
+    cancelled: &'a AtomicBool,
+}
+
+impl Budget<'_> {
+    /// Rejects a run of `ticks` ticks beyond [`ValidationBounds::max_ticks`], before it starts.
+    fn ticks(&self, ticks: f64, what: &str, field: &str) -> Result<usize, Box<Rejection>> {
+        if !(ticks.is_finite() && ticks <= self.max_ticks as f64) {
+            return Err(Rejection::invalid(
+                format!(
+                    "{what} would take {ticks:.0} servo ticks to validate, more than the agent's bound max_ticks = {}",
+                    self.max_ticks
+                ),
+                field,
+            ));
+        }
+        Ok(ticks as usize)
+    }
+
+    /// At tick `k` of a rollout: gives up past the deadline or when cancelled.
+    fn check(&self, k: usize) -> Result<(), Box<Rejection>> {
+        if !k.is_multiple_of(BUDGET_CHECK_EVERY) {
+            return Ok(());
+        }
+        if self.cancelled.load(Ordering::Relaxed) {
+            return Err(Box::new(Rejection {
+                error: error(
+                    ErrorCode::Unspecified,
+                    "superseded by a later policy before its validation finished",
+                    "",
+                ),
+                limit: None,
+                cancelled: true,
+            }));
+        }
+        if Instant::now() > self.deadline {
+            return Err(Rejection::invalid(
+                format!(
+                    "validating the policy took longer than the agent's bound timeout = {:?}",
+                    self.timeout
+                ),
+                "policy",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Rejects tau and omega outside the agent's bounds, naming the field and the bound.
+fn check_timing(policy: &Policy, bounds: &ValidationBounds) -> Result<(), Box<Rejection>> {
+    match policy {
+        Policy::Discrete(d) if d.tau() > bounds.max_tau => Err(Rejection::invalid(
+            format!(
+                "tau = {} s is longer than the agent's bound max_tau = {} s",
+                d.tau(),
+                bounds.max_tau
+            ),
+            "tau",
+        )),
+        Policy::Periodic(p) if !(bounds.min_omega..=bounds.max_omega).contains(&p.omega()) => {
+            Err(Rejection::invalid(
+                format!(
+                    "omega = {} rad/s is outside the agent's bounds [min_omega, max_omega] = [{}, {}] rad/s",
+                    p.omega(),
+                    bounds.min_omega,
+                    bounds.max_omega
+                ),
+                "omega",
+            ))
+        }
+        _ => Ok(()),
     }
 }
 
@@ -108,7 +244,29 @@ pub fn prepare(
     format: Format,
     received: Instant,
 ) -> Result<Plan, Box<Rejection>> {
+    let never = AtomicBool::new(false);
+    prepare_cancellable(wire, robot, state, busy, format, received, &never)
+}
+
+/// [`prepare`], giving up with a cancelled [`Rejection`] soon after `cancelled` is set.
+pub fn prepare_cancellable(
+    wire: &v1::Policy,
+    robot: &Robot<'_>,
+    state: &JointState,
+    busy: bool,
+    format: Format,
+    received: Instant,
+    cancelled: &AtomicBool,
+) -> Result<Plan, Box<Rejection>> {
+    let bounds = &robot.settings.validation;
+    let budget = Budget {
+        deadline: Instant::now() + bounds.timeout,
+        timeout: bounds.timeout,
+        max_ticks: bounds.max_ticks,
+        cancelled,
+    };
     let policy = convert::policy_from_wire(wire).map_err(Rejection::wire)?;
+    check_timing(&policy, bounds)?;
     let periodic = matches!(policy, Policy::Periodic(_));
     if periodic && !robot.executes_periodic {
         return Err(Rejection::invalid(
@@ -160,6 +318,11 @@ pub fn prepare(
     } else {
         tau + robot.settings.follow_seconds
     };
+    let validated = if periodic {
+        duration.min(bounds.max_validated_cycles * std::f64::consts::TAU / omega)
+    } else {
+        duration
+    };
 
     // Where the DMP starts: the current state (preemption, or already there), or the end of an
     // approach move.
@@ -175,19 +338,17 @@ pub fn prepare(
     let approach = if busy {
         None
     } else {
-        let (target, target_acceleration) = match &policy {
-            Policy::Discrete(d) => (StartState::at_rest(d.y0()), vec![0.0; joints.len()]),
+        let target = match &policy {
+            Policy::Discrete(d) => StartState::at_rest(d.y0()),
             Policy::Periodic(p) => {
                 // Join the cycle at rest at its slowest point: a rest-to-rest path between two
                 // legal postures stays inside the joint box (a quintic ending on the cycle's
                 // velocity and acceleration can overshoot a bound), and the DMP's transient from
                 // rest where the cycle nearly stops is small; the rollout check below sees it.
-                let (rephased, target) = join_limit_cycle(p, robot.dt, robot.limits, &joints)?;
+                let (rephased, target) =
+                    join_limit_cycle(p, robot.dt, robot.limits, &joints, &budget)?;
                 policy = Policy::Periodic(rephased);
-                (
-                    StartState::at_rest(&target.position),
-                    vec![0.0; joints.len()],
-                )
+                StartState::at_rest(&target.position)
             }
         };
         let far = moving
@@ -201,15 +362,16 @@ pub fn prepare(
             _ => Some(plan_approach(
                 &current,
                 target,
-                &target_acceleration,
                 &joints,
                 state,
                 robot,
+                &budget,
+                if periodic { "goal" } else { "y0" },
             )?),
         }
     };
     let start = approach.as_ref().map_or(&current, |a| &a.start);
-    check_rollout(&policy, &joints, start, state, robot, duration)?;
+    check_rollout(&policy, &joints, start, state, robot, validated, &budget)?;
 
     let outcome = Outcome::of(periodic, &wire.query, &wire.extra_names);
     let provenance = wire.provenance.clone().unwrap_or_default();
@@ -244,62 +406,86 @@ pub fn prepare(
 /// preferred start phase, and joining where the arm moves slowest keeps the approach gentle.
 /// The cycle comes from three periods of integration from rest at g, on a step that divides the
 /// period (the transformation system's time constant, 2 tau / alpha_z, is a small fraction of a
-/// period, so no transient is left).
+/// period, so no transient is left); the third period is searched as it is integrated, so
+/// nothing is stored per step.
 fn join_limit_cycle(
     p: &PeriodicDmp,
     dt: f64,
     limits: &[JointLimit],
     joints: &[usize],
+    budget: &Budget<'_>,
 ) -> Result<(PeriodicDmp, StartState), Box<Rejection>> {
     let invalid = |e: dmp::Error| Rejection::invalid(e.to_string(), "policy");
     let period = std::f64::consts::TAU / p.omega();
-    let steps = (period / dt).ceil().max(8.0) as usize;
+    let steps = budget.ticks(
+        3.0 * (period / dt).ceil().max(8.0),
+        "joining the limit cycle",
+        "omega",
+    )? / 3;
     let h = period / steps as f64;
-    let r = dmp::rollout(
+    let mut stepper = dmp::Stepper::new(
         p.clone(),
         Integrator::Abm4,
         h,
-        3 * steps,
         &StartState::at_rest(p.goal()),
     )
     .map_err(invalid)?;
-    let dofs = p.dofs();
-    let speed = |k: usize| {
-        (0..dofs)
-            .map(|d| (r.velocity(k)[d] / limits[joints[d]].max_velocity).abs())
+    let speed = |s: &dmp::Stepper<PeriodicDmp>| {
+        s.velocity()
+            .iter()
+            .zip(joints)
+            .map(|(v, &j)| (v / limits[j].max_velocity).abs())
             .fold(0.0, f64::max)
     };
-    let k = (2 * steps..=3 * steps)
-        .min_by(|&a, &b| speed(a).total_cmp(&speed(b)))
-        .expect("a full period of samples");
+    // The first sample of the smallest speed in steps 2 * steps..=3 * steps.
+    let mut slowest: Option<(f64, f64, StartState)> = None;
+    for k in 0..=3 * steps {
+        if k > 0 {
+            budget.check(k)?;
+            stepper.step();
+        }
+        if k < 2 * steps {
+            continue;
+        }
+        let v = speed(&stepper);
+        if slowest
+            .as_ref()
+            .is_none_or(|(best, ..)| v.total_cmp(best).is_lt())
+        {
+            slowest = Some((
+                v,
+                stepper.phase(),
+                StartState {
+                    position: stepper.position().to_vec(),
+                    velocity: stepper.velocity().to_vec(),
+                },
+            ));
+        }
+    }
+    let (_, phase, start) = slowest.expect("a full period of samples");
     let rephased = PeriodicDmp::new(
         *p.gains(),
         p.basis().clone(),
         p.weights().clone(),
         p.goal().to_vec(),
         p.omega(),
-        r.phases[k],
+        phase,
     )
     .map_err(invalid)?;
-    Ok((
-        rephased,
-        StartState {
-            position: r.position(k).to_vec(),
-            velocity: r.velocity(k).to_vec(),
-        },
-    ))
+    Ok((rephased, start))
 }
 
-/// A quintic per DOF from the current state (at rest or not) to `target`, as short as the
-/// velocity limits allow: the minimum-jerk duration at half the limit, lengthened until every
-/// servo tick of the move is inside every limit.
+/// A quintic per DOF from the current state (at rest or not) to `target` (reached with zero
+/// acceleration), as short as the velocity limits allow: the minimum-jerk duration at half the
+/// limit, lengthened until every servo tick of the move is inside every limit.
 fn plan_approach(
     current: &StartState,
     target: StartState,
-    target_acceleration: &[f64],
     joints: &[usize],
     state: &JointState,
     robot: &Robot<'_>,
+    budget: &Budget<'_>,
+    field: &str,
 ) -> Result<Approach, Box<Rejection>> {
     let mut duration = joints
         .iter()
@@ -325,7 +511,7 @@ fn plan_approach(
                     Boundary {
                         p: target.position[d],
                         v: target.velocity[d],
-                        a: target_acceleration[d],
+                        a: 0.0,
                     },
                 )
                 .map_err(|e| Rejection::invalid(e.to_string(), "policy"))
@@ -333,16 +519,21 @@ fn plan_approach(
             .collect::<Result<_, _>>()?;
         let mut position = state.position.clone();
         let mut velocity = vec![0.0; position.len()];
-        let ticks = (duration / robot.dt).ceil() as usize;
-        let violation = (1..=ticks).find_map(|k| {
+        let ticks = budget.ticks((duration / robot.dt).ceil(), "the approach move", field)?;
+        let mut violation = None;
+        for k in 1..=ticks {
+            budget.check(k)?;
             let t = (k as f64 * robot.dt).min(duration);
             for (d, &j) in joints.iter().enumerate() {
                 let b = segments[d].at(t);
                 position[j] = b.p;
                 velocity[j] = b.v;
             }
-            check_limits(robot.limits, &position, &velocity).map(|v| (v, t - duration))
-        });
+            if let Some(v) = check_limits(robot.limits, &position, &velocity) {
+                violation = Some((v, t - duration));
+                break;
+            }
+        }
         match violation {
             None => {
                 return Ok(Approach {
@@ -422,13 +613,19 @@ fn check_rollout(
     state: &JointState,
     robot: &Robot<'_>,
     duration: f64,
+    budget: &Budget<'_>,
 ) -> Result<(), Box<Rejection>> {
+    let field = match policy {
+        Policy::Discrete(_) => "tau",
+        Policy::Periodic(_) => "omega",
+    };
+    let ticks = budget.ticks((duration / robot.dt).ceil(), "the movement", field)?;
     let mut motion = PolicyStepper::new(policy, INTEGRATOR, robot.dt, start)
         .map_err(|e| Rejection::invalid(e.to_string(), "policy"))?;
     let mut position = state.position.clone();
     let mut velocity = vec![0.0; position.len()];
-    let ticks = (duration / robot.dt).ceil() as usize;
-    for _ in 0..ticks {
+    for k in 0..ticks {
+        budget.check(k + 1)?;
         motion.step();
         for (d, &j) in joints.iter().enumerate() {
             position[j] = motion.position()[d];
@@ -465,6 +662,7 @@ fn limit_rejection(
             bound: v.bound,
             time,
         }),
+        cancelled: false,
     })
 }
 
@@ -515,8 +713,20 @@ mod tests {
     }
 
     fn check(policy: &v1::Policy, state: &JointState, busy: bool) -> Result<Plan, Box<Rejection>> {
+        check_with(policy, state, busy, ValidationBounds::default())
+    }
+
+    fn check_with(
+        policy: &v1::Policy,
+        state: &JointState,
+        busy: bool,
+        validation: ValidationBounds,
+    ) -> Result<Plan, Box<Rejection>> {
         let kin = Hoap3Reach::new();
-        let settings = RobotKind::Hoap.settings();
+        let settings = AgentSettings {
+            validation,
+            ..RobotKind::Hoap.settings()
+        };
         let robot = Robot {
             kinematics: &kin,
             limits: kin.limits(),
@@ -583,5 +793,115 @@ mod tests {
         );
         p.goal.pop();
         assert_eq!(check(&p, &start, false).unwrap_err().error.field, "weights");
+    }
+
+    fn invalid_field(r: Result<Plan, Box<Rejection>>) -> (String, String) {
+        let e = r.unwrap_err().error;
+        assert_eq!(e.code, ErrorCode::InvalidArgument as i32, "{}", e.message);
+        (e.field, e.message)
+    }
+
+    /// A discrete tau beyond max_tau is refused naming the field and the bound, before any
+    /// rollout (tau = 1e9 s would otherwise take a billion ticks to validate).
+    #[test]
+    fn a_tau_beyond_the_bound_is_rejected_naming_tau_and_the_bound() {
+        let mut p = reach([0.6, -0.3, 0.2, -1.0], 1.5);
+        p.tau = 1e9;
+        let start = JointState::at_rest(HOAP_START.to_vec());
+        let (field, message) = invalid_field(check(&p, &start, false));
+        assert_eq!(field, "tau");
+        assert!(message.contains("max_tau = 60 s"), "{message}");
+    }
+
+    /// Periodic policies with omega outside [min_omega, max_omega] are refused naming omega.
+    #[test]
+    fn an_omega_outside_the_band_is_rejected_naming_omega_and_the_band() {
+        let kin = dmplab_robots::models::CbiArm::new();
+        let settings = RobotKind::Humanoid.settings();
+        let robot = Robot {
+            kinematics: &kin,
+            limits: kin.limits(),
+            dt: 2e-3,
+            executes_periodic: true,
+            settings: &settings,
+        };
+        let dofs = kin.dof();
+        for omega in [1e-6, 1e4] {
+            let p = v1::Policy {
+                kind: v1::MovementKind::Periodic as i32,
+                centers: vec![0.0, 3.0],
+                widths: vec![2.0, 2.0],
+                amplitude: 1.0,
+                weights: vec![0.0; 2 * dofs],
+                goal: kin.home(),
+                omega,
+                gains: Some(v1::Gains {
+                    alpha_z: 25.0,
+                    beta_z: 6.25,
+                    alpha_x: 1.0,
+                }),
+                ..Default::default()
+            };
+            let state = JointState::at_rest(kin.home());
+            let r = prepare(&p, &robot, &state, false, Format::Protobuf, Instant::now());
+            let (field, message) = invalid_field(r);
+            assert_eq!(field, "omega");
+            assert!(message.contains("[0.1, 200] rad/s"), "{message}");
+        }
+    }
+
+    /// A movement whose rollout needs more ticks than max_ticks is refused before it starts.
+    #[test]
+    fn a_rollout_longer_than_max_ticks_is_rejected_before_it_starts() {
+        let p = reach([0.6, -0.3, 0.2, -1.0], 1.5);
+        let start = JointState::at_rest(HOAP_START.to_vec());
+        let bounds = ValidationBounds {
+            max_ticks: 1000, // 1 s at 1 kHz; the reach lasts 1.5 s
+            ..ValidationBounds::default()
+        };
+        let (field, message) = invalid_field(check_with(&p, &start, false, bounds));
+        assert_eq!(field, "tau");
+        assert!(message.contains("max_ticks = 1000"), "{message}");
+    }
+
+    /// Validation gives up at its wall-time deadline (a zero timeout expires at the first look).
+    #[test]
+    fn validation_past_its_timeout_is_rejected_naming_the_bound() {
+        let p = reach([0.6, -0.3, 0.2, -1.0], 1.5);
+        let start = JointState::at_rest(HOAP_START.to_vec());
+        let bounds = ValidationBounds {
+            timeout: Duration::ZERO,
+            ..ValidationBounds::default()
+        };
+        let (field, message) = invalid_field(check_with(&p, &start, false, bounds));
+        assert_eq!(field, "policy");
+        assert!(message.contains("timeout"), "{message}");
+    }
+
+    /// A cancelled validation ends with a cancelled rejection, not an error of the policy.
+    #[test]
+    fn a_cancelled_validation_is_reported_as_cancelled() {
+        let p = reach([0.6, -0.3, 0.2, -1.0], 1.5);
+        let kin = Hoap3Reach::new();
+        let settings = RobotKind::Hoap.settings();
+        let robot = Robot {
+            kinematics: &kin,
+            limits: kin.limits(),
+            dt: 1e-3,
+            executes_periodic: false,
+            settings: &settings,
+        };
+        let start = JointState::at_rest(HOAP_START.to_vec());
+        let cancelled = AtomicBool::new(true);
+        let r = prepare_cancellable(
+            &p,
+            &robot,
+            &start,
+            false,
+            Format::Protobuf,
+            Instant::now(),
+            &cancelled,
+        );
+        assert!(r.unwrap_err().cancelled);
     }
 }

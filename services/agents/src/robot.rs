@@ -1,6 +1,7 @@
 //! The three robots an agent can drive and what differs between them: the model, the servo
 //! rate, the movement kinds it executes and how a task's outcome is measured.
 
+use crate::plan::ValidationBounds;
 use dmplab_robots::Kinematics;
 use dmplab_robots::models::{CbiArm, Hoap3Reach, Pa10};
 use std::sync::Arc;
@@ -68,6 +69,7 @@ impl RobotKind {
             },
             periodic_cycles: 4.0,
             feedback_hz: 50.0,
+            validation: ValidationBounds::default(),
         }
     }
 }
@@ -85,4 +87,6 @@ pub struct AgentSettings {
     pub periodic_cycles: f64,
     /// Rate of the feedback stream.
     pub feedback_hz: f64,
+    /// What validation of a received policy accepts and how much work it may do.
+    pub validation: ValidationBounds,
 }

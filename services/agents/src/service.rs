@@ -1,8 +1,11 @@
 //! The agent's Zenoh shell: trajectories and targets in, feedback and reports out.
 //!
-//! - `dmplab/robots/<id>/trajectory` (Policy): validated in arrival order off the servo thread
-//!   (`plan.rs`), then handed to the servo thread, preempting the running execution. A policy
-//!   that does not decode or fails validation gets a REJECTED report with the typed error.
+//! - `dmplab/robots/<id>/trajectory` (Policy): validated off the receive path and off the servo
+//!   thread (`plan.rs`, bounded by the agent's `ValidationBounds`), several at once, then handed
+//!   to the servo thread in arrival order, preempting the running execution (`intake.rs`: a
+//!   policy validated after a later one was executed, or cancelled by it, gets a PREEMPTED
+//!   report). A policy that does not decode or fails validation gets a REJECTED report with the
+//!   typed error. So a policy that is slow to validate never delays a later one.
 //! - `dmplab/robots/<id>/target` (TargetUpdate): the new query goes to the servo thread, which
 //!   moves the goal through the policy's GPR goal model at the next tick (no round trip). When
 //!   the query has moved far from the one the running weights were generalized for, the agent
@@ -13,6 +16,7 @@
 //!   (ExecutionReport, one per request), in the format the policy came in.
 
 use crate::backend::{Backend, JointState, SimRobot};
+use crate::intake::{Intake, Ticket};
 use crate::plan::{self, Rejection, Robot};
 use crate::robot::{AgentSettings, RobotKind};
 use crate::servo::{Command, Event, Servo, Snapshot};
@@ -94,6 +98,7 @@ struct Shared {
     regeneralizing: AtomicBool,
     client: Client,
     models: ModelCache,
+    intake: Intake,
 }
 
 /// Starts an agent on the simulated robot of `config.kind`.
@@ -160,6 +165,7 @@ pub async fn serve_with(
         running: Mutex::new(None),
         regeneralizing: AtomicBool::new(false),
         models: ModelCache::default(),
+        intake: Intake::new(config.settings.validation.max_in_flight),
         config,
     });
     let id = shared.config.id.clone();
@@ -192,7 +198,7 @@ pub async fn serve_with(
         }));
     }
 
-    // In: trajectories, validated one at a time in arrival order.
+    // In: trajectories, admitted in arrival order and validated off the receive path.
     let trajectories = session
         .declare_subscriber(keys::robot_trajectory(&id))
         .await
@@ -206,7 +212,10 @@ pub async fn serve_with(
                     payload::decode::<v1::Policy>(sample.encoding(), Some(sample.payload()));
                 match decoded {
                     Err(e) => shared.reject("", "", format, malformed(&e), None),
-                    Ok(policy) => shared.clone().accept(policy, format, received).await,
+                    Ok(policy) => {
+                        let ticket = shared.intake.admit();
+                        tokio::spawn(shared.clone().accept(policy, format, received, ticket));
+                    }
                 }
             }
         }));
@@ -263,9 +272,16 @@ impl Shared {
         let _ = tx.send(command);
     }
 
-    async fn accept(self: Arc<Self>, policy: v1::Policy, format: Format, received: Instant) {
+    async fn accept(
+        self: Arc<Self>,
+        policy: v1::Policy,
+        format: Format,
+        received: Instant,
+        ticket: Ticket,
+    ) {
         let (request_id, task) = (policy.request_id.clone(), policy.task.clone());
         let this = self.clone();
+        let cancelled = ticket.cancelled.clone();
         let prepared = tokio::task::spawn_blocking(move || {
             let (state, busy) = {
                 let s = this.snapshot.lock().unwrap_or_else(|p| p.into_inner());
@@ -278,32 +294,64 @@ impl Shared {
                 executes_periodic: this.config.kind.executes_periodic(),
                 settings: &this.config.settings,
             };
-            let plan = plan::prepare(&policy, &robot, &state, busy, format, received);
+            let plan = plan::prepare_cancellable(
+                &policy, &robot, &state, busy, format, received, &cancelled,
+            );
             (policy, plan)
         })
         .await;
         match prepared {
-            Ok((_, Ok(plan))) => {
-                *self.running.lock().unwrap_or_else(|p| p.into_inner()) =
-                    Some((plan.task.clone(), plan.options));
-                self.send(Command::Execute(Box::new(plan)));
+            Ok((policy, Ok(plan))) => {
+                let executed = self.intake.validated(&ticket, || {
+                    *self.running.lock().unwrap_or_else(|p| p.into_inner()) =
+                        Some((plan.task.clone(), plan.options));
+                    self.send(Command::Execute(Box::new(plan)));
+                });
+                if !executed {
+                    self.superseded(&policy, format);
+                }
             }
             Ok((policy, Err(rejection))) => {
-                let Rejection { error, limit } = *rejection;
-                self.reject(&policy.request_id, &policy.task, format, error, limit)
+                self.intake.failed(&ticket);
+                let Rejection {
+                    error,
+                    limit,
+                    cancelled,
+                } = *rejection;
+                if cancelled {
+                    self.superseded(&policy, format);
+                } else {
+                    self.reject(&policy.request_id, &policy.task, format, error, limit)
+                }
             }
-            Err(e) => self.reject(
-                &request_id,
-                &task,
-                format,
-                wire::error(
-                    v1::ErrorCode::Internal,
-                    format!("validating the policy failed: {e}"),
-                    "",
-                ),
-                None,
-            ),
+            Err(e) => {
+                self.intake.failed(&ticket);
+                self.reject(
+                    &request_id,
+                    &task,
+                    format,
+                    wire::error(
+                        v1::ErrorCode::Internal,
+                        format!("validating the policy failed: {e}"),
+                        "",
+                    ),
+                    None,
+                )
+            }
         }
+    }
+
+    /// The report of a policy a later one preempted before it started.
+    fn superseded(&self, policy: &v1::Policy, format: Format) {
+        let report = v1::ExecutionReport {
+            robot: self.config.id.clone(),
+            request_id: policy.request_id.clone(),
+            task: policy.task.clone(),
+            status: ExecutionStatus::Preempted as i32,
+            message: "preempted by a later policy before it started".into(),
+            ..Default::default()
+        };
+        let _ = self.reports.send(Event::Report(Box::new(report), format));
     }
 
     fn reject(
