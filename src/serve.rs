@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use dmplab_common::SessionArgs;
+use dmplab_common::{Limits, SessionArgs};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -16,6 +16,8 @@ pub struct LibraryArgs {
     /// Instance name of the liveliness token dmplab/alive/library/<instance>.
     #[arg(long, default_value_t = default_instance("library"))]
     pub instance: String,
+    #[command(flatten)]
+    pub limits: Limits,
 }
 
 #[derive(Args)]
@@ -25,6 +27,8 @@ pub struct GeneralizerArgs {
     /// Instance name of the liveliness token dmplab/alive/generalizer/<instance>.
     #[arg(long, default_value_t = default_instance("generalizer"))]
     pub instance: String,
+    #[command(flatten)]
+    pub limits: Limits,
 }
 
 /// `$XDG_DATA_HOME/dmplab`, else `~/.local/share/dmplab`, else `./dmplab-data`.
@@ -72,7 +76,8 @@ pub async fn wait_for_ctrl_c() -> Result<()> {
 pub async fn library(args: LibraryArgs) -> Result<()> {
     let store = Arc::new(
         dmplab_library::Store::open(&args.data)
-            .with_context(|| format!("opening the library at {}", args.data.display()))?,
+            .with_context(|| format!("opening the library at {}", args.data.display()))?
+            .with_limits(args.limits),
     );
     let session = open(&args.session).await?;
     let _service = dmplab_library::serve(session.clone(), store, &args.instance).await?;
@@ -88,7 +93,8 @@ pub async fn library(args: LibraryArgs) -> Result<()> {
 
 pub async fn generalizer(args: GeneralizerArgs) -> Result<()> {
     let session = open(&args.session).await?;
-    let _service = dmplab_generalizer::serve(session.clone(), &args.instance).await?;
+    let _service =
+        dmplab_generalizer::serve_with_limits(session.clone(), &args.instance, args.limits).await?;
     eprintln!("generalizer serving as {} (Ctrl-C stops)", args.instance);
     wait_for_ctrl_c().await?;
     drop(_service);
@@ -106,6 +112,8 @@ pub struct AgentArgs {
     /// The robot's id: it listens on dmplab/robots/<id>/trajectory (default: the robot kind).
     #[arg(long)]
     pub id: Option<String>,
+    #[command(flatten)]
+    pub limits: Limits,
 }
 
 pub async fn agent(args: AgentArgs) -> Result<()> {
@@ -113,8 +121,11 @@ pub async fn agent(args: AgentArgs) -> Result<()> {
         .with_context(|| format!("unknown robot {}", args.robot))?;
     let id = args.id.unwrap_or_else(|| kind.name().to_string());
     let session = open(&args.session).await?;
-    let agent =
-        dmplab_agents::serve(session.clone(), dmplab_agents::AgentConfig::new(kind, &id)).await?;
+    let config = dmplab_agents::AgentConfig {
+        limits: args.limits,
+        ..dmplab_agents::AgentConfig::new(kind, &id)
+    };
+    let agent = dmplab_agents::serve(session.clone(), config).await?;
     eprintln!(
         "{} agent {id} listening on dmplab/robots/{id}/trajectory (Ctrl-C stops)",
         kind.name()

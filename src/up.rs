@@ -10,7 +10,7 @@ use crate::tour::{self, Part};
 use anyhow::{Context, Result};
 use clap::Args;
 use dmplab_client::{Client, seed};
-use dmplab_common::{SessionArgs, session};
+use dmplab_common::{Limits, SessionArgs, session};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -29,6 +29,9 @@ pub struct UpArgs {
     /// `--exit-after-demo` still works.
     #[arg(long, alias = "exit-after-demo")]
     pub exit_after_tour: bool,
+    /// Size limits of every service.
+    #[command(flatten)]
+    pub limits: Limits,
 }
 
 pub async fn run(mut args: UpArgs) -> Result<()> {
@@ -49,18 +52,26 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
     let listening = session::listen_endpoints(&config);
     let store = Arc::new(
         dmplab_library::Store::open(&args.data)
-            .with_context(|| format!("opening the library at {}", args.data.display()))?,
+            .with_context(|| format!("opening the library at {}", args.data.display()))?
+            .with_limits(args.limits.clone()),
     );
     let session = zenoh::open(config)
         .await
         .map_err(|e| anyhow::anyhow!("opening the Zenoh session: {e}"))?;
     let _library =
         dmplab_library::serve(session.clone(), store, &default_instance("library")).await?;
-    let _generalizer =
-        dmplab_generalizer::serve(session.clone(), &default_instance("generalizer")).await?;
+    let _generalizer = dmplab_generalizer::serve_with_limits(
+        session.clone(),
+        &default_instance("generalizer"),
+        args.limits.clone(),
+    )
+    .await?;
     let mut agents = Vec::new();
     for kind in dmplab_agents::RobotKind::ALL {
-        let config = dmplab_agents::AgentConfig::new(kind, kind.name());
+        let config = dmplab_agents::AgentConfig {
+            limits: args.limits.clone(),
+            ..dmplab_agents::AgentConfig::new(kind, kind.name())
+        };
         agents.push(dmplab_agents::serve(session.clone(), config).await?);
     }
     eprintln!(

@@ -226,6 +226,42 @@ async fn many_clients_many_queries_each_answered_once() {
     }
 }
 
+/// Breaches of the default size limits get INVALID_ARGUMENT naming the limit over the wire,
+/// and each service answers the next valid request: the library a batch whose configuration
+/// asks for 4e9 basis functions (a few bytes on the wire), the generalizer a 2.4 MB query
+/// payload (beyond max_request_bytes, refused before it is decoded).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn size_limit_breaches_get_typed_errors_and_the_next_request_is_served() {
+    let lab = lab(None).await;
+    let client = Client::new(lab.client.clone());
+    let examples = reaching_examples();
+    let mut huge_basis = reaching_batch("limits", &examples);
+    huge_basis.config.as_mut().unwrap().n_basis = 4_000_000_000;
+    let e = client.store(&huge_basis).await.unwrap_err();
+    assert_eq!(code(&e), ErrorCode::InvalidArgument);
+    assert_eq!(e.field, "config.n_basis");
+    assert!(e.message.contains("max_basis = 1000"), "{}", e.message);
+    client
+        .store(&reaching_batch("limits", &examples))
+        .await
+        .unwrap();
+
+    let oversized = request("limits", &vec![0.5; 300_000], "oversized");
+    let e = client.generalize(&oversized).await.unwrap_err();
+    assert_eq!(code(&e), ErrorCode::InvalidArgument);
+    assert_eq!(e.field, "payload");
+    assert!(
+        e.message.contains("max_request_bytes = 1048576"),
+        "{}",
+        e.message
+    );
+    let p = client
+        .generalize(&request("limits", &[0.37, -0.13], "after"))
+        .await
+        .unwrap();
+    assert_eq!(p.request_id, "after");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bad_input_gets_typed_errors_and_services_keep_serving() {
     let lab = lab(None).await;

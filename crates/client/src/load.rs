@@ -57,6 +57,9 @@ impl Outcome {
     }
 }
 
+/// The put requests of one run waiting for their answer, by request id. Bounded by the run: at
+/// most `repeat` entries (a request that timed out leaves its entry), dropped when [`run`]
+/// returns.
 type Waiters = Arc<Mutex<HashMap<String, oneshot::Sender<()>>>>;
 
 /// Sends `template` `load.repeat` times, request ids `<prefix>-<k>`.

@@ -722,6 +722,17 @@ mod tests {
         busy: bool,
         validation: ValidationBounds,
     ) -> Result<Plan, Box<Rejection>> {
+        check_cancellable(policy, state, busy, validation, &AtomicBool::new(false))
+    }
+
+    /// Validates for HOAP at 1 kHz with `validation`, cancelled by `cancelled`.
+    fn check_cancellable(
+        policy: &v1::Policy,
+        state: &JointState,
+        busy: bool,
+        validation: ValidationBounds,
+        cancelled: &AtomicBool,
+    ) -> Result<Plan, Box<Rejection>> {
         let kin = Hoap3Reach::new();
         let settings = AgentSettings {
             validation,
@@ -734,13 +745,14 @@ mod tests {
             executes_periodic: false,
             settings: &settings,
         };
-        prepare(
+        prepare_cancellable(
             policy,
             &robot,
             state,
             busy,
             Format::Protobuf,
             Instant::now(),
+            cancelled,
         )
     }
 
@@ -882,26 +894,9 @@ mod tests {
     #[test]
     fn a_cancelled_validation_is_reported_as_cancelled() {
         let p = reach([0.6, -0.3, 0.2, -1.0], 1.5);
-        let kin = Hoap3Reach::new();
-        let settings = RobotKind::Hoap.settings();
-        let robot = Robot {
-            kinematics: &kin,
-            limits: kin.limits(),
-            dt: 1e-3,
-            executes_periodic: false,
-            settings: &settings,
-        };
         let start = JointState::at_rest(HOAP_START.to_vec());
         let cancelled = AtomicBool::new(true);
-        let r = prepare_cancellable(
-            &p,
-            &robot,
-            &start,
-            false,
-            Format::Protobuf,
-            Instant::now(),
-            &cancelled,
-        );
+        let r = check_cancellable(&p, &start, false, ValidationBounds::default(), &cancelled);
         assert!(r.unwrap_err().cancelled);
     }
 }

@@ -21,10 +21,12 @@ use crate::plan::{self, Rejection, Robot};
 use crate::robot::{AgentSettings, RobotKind};
 use crate::servo::{Command, Event, Servo, Snapshot};
 use dmplab_client::Client;
+use dmplab_common::Limits;
+use dmplab_common::limits::Payload;
 use dmplab_common::payload;
-use dmplab_common::wire::{self, malformed};
+use dmplab_common::wire;
 use dmplab_generalizer::model::{ModelCache, follow_changes};
-use dmplab_proto::codec::{Format, decode, encode};
+use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ExecutionStatus};
 use dmplab_robots::Kinematics;
@@ -42,6 +44,8 @@ pub struct AgentConfig {
     /// The robot's id: its key chunk in `dmplab/robots/<id>/...`.
     pub id: String,
     pub settings: AgentSettings,
+    /// Size limits on the policies and target updates the agent accepts.
+    pub limits: Limits,
 }
 
 impl AgentConfig {
@@ -50,6 +54,7 @@ impl AgentConfig {
             kind,
             id: id.to_string(),
             settings: kind.settings(),
+            limits: Limits::default(),
         }
     }
 }
@@ -164,7 +169,7 @@ pub async fn serve_with(
         reports: report_tx,
         running: Mutex::new(None),
         regeneralizing: AtomicBool::new(false),
-        models: ModelCache::default(),
+        models: ModelCache::new(config.limits.max_cached_models),
         intake: Intake::new(config.settings.validation.max_in_flight),
         config,
     });
@@ -208,10 +213,17 @@ pub async fn serve_with(
         tasks.push(tokio::spawn(async move {
             while let Ok(sample) = trajectories.recv_async().await {
                 let received = Instant::now();
-                let (format, decoded) =
-                    payload::decode::<v1::Policy>(sample.encoding(), Some(sample.payload()));
+                let (format, decoded) = payload::decode_within::<v1::Policy>(
+                    sample.encoding(),
+                    Some(sample.payload()),
+                    &shared.config.limits,
+                    Payload::Policy,
+                );
                 match decoded {
-                    Err(e) => shared.reject("", "", format, malformed(&e), None),
+                    Err(e) => shared.reject("", "", format, e, None),
+                    Ok(policy) if let Err(e) = shared.config.limits.check_policy(&policy) => {
+                        shared.reject(&policy.request_id, &policy.task, format, e, None)
+                    }
                     Ok(policy) => {
                         let ticket = shared.intake.admit();
                         tokio::spawn(shared.clone().accept(policy, format, received, ticket));
@@ -230,11 +242,15 @@ pub async fn serve_with(
         let shared = shared.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(sample) = targets.recv_async().await {
-                let bytes = sample.payload().to_bytes();
-                let format = payload::format_of(sample.encoding(), &bytes);
-                match decode::<v1::TargetUpdate>(format, &bytes) {
+                let (_, decoded) = payload::decode_within::<v1::TargetUpdate>(
+                    sample.encoding(),
+                    Some(sample.payload()),
+                    &shared.config.limits,
+                    Payload::Target,
+                );
+                match decoded.and_then(|u| shared.config.limits.check_target(&u).map(|()| u)) {
                     Ok(update) => shared.clone().target(update),
-                    Err(e) => warn!(error = %e, "undecodable target update"),
+                    Err(e) => warn!(error = e.message, "target update ignored"),
                 }
             }
         }));
@@ -244,11 +260,9 @@ pub async fn serve_with(
     {
         let shared = shared.clone();
         tasks.push(
-            follow_changes(&session, move |event| {
-                shared.models.invalidate(&event.task, event.version)
-            })
-            .await
-            .map_err(z)?,
+            follow_changes(&session, move |event| shared.models.on_change(&event))
+                .await
+                .map_err(z)?,
         );
     }
 

@@ -1,7 +1,10 @@
 //! The payload codec on Zenoh: which format (protobuf or proto3 JSON) a sample or query carries,
 //! the Zenoh encoding to answer with, and decoding a payload in the format it came in.
 
+use crate::limits::{Limits, Payload};
+use crate::wire::malformed;
 use dmplab_proto::codec::{self, DecodeError, Format};
+use dmplab_proto::v1;
 use zenoh::bytes::{Encoding, ZBytes};
 
 /// The format of a payload with `encoding`.
@@ -26,6 +29,28 @@ where
     let bytes = payload.map(|p| p.to_bytes()).unwrap_or_default();
     let format = format_of(encoding, &bytes);
     (format, codec::decode(format, &bytes))
+}
+
+/// [`decode`] after checking the payload's length against the limit of `kind`: an oversized
+/// payload is refused (INVALID_ARGUMENT naming the limit) before it is copied or decoded; its
+/// format, for the reply, comes from its encoding or its first bytes. A payload that does not
+/// decode is MALFORMED.
+pub fn decode_within<M>(
+    encoding: &Encoding,
+    payload: Option<&ZBytes>,
+    limits: &Limits,
+    kind: Payload,
+) -> (Format, Result<M, v1::Error>)
+where
+    M: prost::Message + Default + serde::de::DeserializeOwned,
+{
+    let len = payload.map_or(0, ZBytes::len);
+    if let Err(e) = limits.check_payload(kind, len) {
+        let head = payload.and_then(|p| p.slices().next()).unwrap_or_default();
+        return (format_of(encoding, head), Err(e));
+    }
+    let (format, decoded) = decode(encoding, payload);
+    (format, decoded.map_err(|e| malformed(&e)))
 }
 
 /// Decodes a sample's payload in the format it came in.

@@ -18,4 +18,4 @@ pub mod replicas;
 pub mod service;
 
 pub use model::{ModelCache, TaskModel, follow_changes};
-pub use service::{GeneralizerService, serve};
+pub use service::{GeneralizerService, serve, serve_with_limits};

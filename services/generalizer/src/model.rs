@@ -3,7 +3,14 @@
 //! it answers, and by the robot agents, which embed a [`ModelCache`] to re-generalize the shape
 //! weights inside their control loop when the target moves (Section III-C). The cache fetches
 //! a task's snapshot from the library, builds its model once per library version, and drops it
-//! on the library's change event ([`follow_changes`]).
+//! on the library's change event ([`follow_changes`]): the model of a changed task is rebuilt on
+//! its next request, that of a deleted task is freed at once.
+//!
+//! Memory is bounded: the cache holds at most `capacity` tasks (least recently used evicted
+//! first; default [`ModelCache::DEFAULT_CAPACITY`]), and a request for a task the library does
+//! not know (or cannot build) leaves nothing behind, so requests naming random tasks cannot grow
+//! it. Each model is bounded in turn by the library's [`dmplab_common::Limits`] (examples per
+//! task, samples, DOFs, basis functions).
 
 use dmp::{Generalized, TaskLibrary};
 use dmplab_client::Client;
@@ -11,7 +18,8 @@ use dmplab_common::convert;
 use dmplab_common::payload;
 use dmplab_common::wire::error;
 use dmplab_proto::v1::{self, ErrorCode};
-use std::collections::HashMap;
+use lru::LruCache;
+use std::num::NonZeroUsize;
 use std::sync::{Arc, Mutex};
 use tokio::sync::OnceCell;
 
@@ -74,20 +82,77 @@ impl TaskModel {
 type Slot = Arc<OnceCell<Arc<TaskModel>>>;
 
 /// The cache. A model is built at most once per slot; concurrent requests for a task that is
-/// being built wait for the same build. A failed build leaves the slot empty, so the next request
-/// retries (the library may have been briefly unreachable).
-#[derive(Default)]
+/// being built wait for the same build. A failed build removes its slot, so the next request
+/// retries (the library may have been briefly unreachable) and unknown tasks take no room. An
+/// evicted slot still being built finishes for the requests waiting on it, uncached.
 pub struct ModelCache {
-    slots: Mutex<HashMap<String, Slot>>,
+    slots: Mutex<LruCache<String, Slot>>,
+}
+
+impl Default for ModelCache {
+    fn default() -> Self {
+        Self::new(Self::DEFAULT_CAPACITY)
+    }
 }
 
 impl ModelCache {
+    /// Tasks cached by default ([`dmplab_common::Limits::max_cached_models`]): far more than a
+    /// lab queries at once, a bounded amount of memory.
+    pub const DEFAULT_CAPACITY: usize = dmplab_common::Limits::DEFAULT.max_cached_models;
+
+    /// A cache of at most `capacity` (at least 1) task models.
+    pub fn new(capacity: usize) -> Self {
+        let capacity = NonZeroUsize::new(capacity).unwrap_or(NonZeroUsize::MIN);
+        Self {
+            slots: Mutex::new(LruCache::new(capacity)),
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, LruCache<String, Slot>> {
+        self.slots.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The slot of `task`, created (evicting the least recently used when full) if absent.
+    fn slot(&self, task: &str) -> Slot {
+        self.lock().get_or_insert_ref(task, Slot::default).clone()
+    }
+
+    /// Tasks with a slot (built, or being built).
+    pub fn len(&self) -> usize {
+        self.lock().len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Whether `task` has a built model in the cache (does not count as a use).
+    pub fn contains(&self, task: &str) -> bool {
+        self.lock().peek(task).is_some_and(|s| s.get().is_some())
+    }
+
     /// The model of `task`, fetched and built on first use.
     pub async fn get(&self, client: &Client, task: &str) -> Result<Arc<TaskModel>, v1::Error> {
-        let slot = {
-            let mut slots = self.slots.lock().unwrap_or_else(|p| p.into_inner());
-            slots.entry(task.to_string()).or_default().clone()
-        };
+        let slot = self.slot(task);
+        let result = self.build_into(&slot, client, task).await;
+        if result.is_err() {
+            let mut slots = self.lock();
+            if slots
+                .peek(task)
+                .is_some_and(|s| Arc::ptr_eq(s, &slot) && s.get().is_none())
+            {
+                slots.pop(task);
+            }
+        }
+        result
+    }
+
+    async fn build_into(
+        &self,
+        slot: &Slot,
+        client: &Client,
+        task: &str,
+    ) -> Result<Arc<TaskModel>, v1::Error> {
         slot.get_or_try_init(|| async {
             let snapshot = client.snapshot(task).await.map_err(|mut e| {
                 if e.code == ErrorCode::Unavailable as i32 {
@@ -115,12 +180,27 @@ impl ModelCache {
 
     /// Drops the cached model of `task` if it is older than `version` (a change event).
     pub fn invalidate(&self, task: &str, version: u64) {
-        let mut slots = self.slots.lock().unwrap_or_else(|p| p.into_inner());
+        let mut slots = self.lock();
         let stale = slots
-            .get(task)
+            .peek(task)
             .is_some_and(|slot| slot.get().is_none_or(|m| m.version < version));
         if stale {
-            slots.remove(task);
+            slots.pop(task);
+        }
+    }
+
+    /// Frees the model of `task` whatever its version (the task was deleted).
+    pub fn forget(&self, task: &str) {
+        self.lock().pop(task);
+    }
+
+    /// Applies a library change event: a deleted task's model is freed, a changed task's model
+    /// is dropped if older than the event.
+    pub fn on_change(&self, event: &v1::TaskChanged) {
+        if event.deleted {
+            self.forget(&event.task);
+        } else {
+            self.invalidate(&event.task, event.version);
         }
     }
 }
@@ -142,4 +222,81 @@ pub async fn follow_changes(
             }
         }
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dmp::{Example, LibraryConfig, Trajectory};
+
+    /// A built model of `task` at `version`: three 1-DOF reaches over a 1-D query.
+    fn model(task: &str, version: u64) -> Arc<TaskModel> {
+        let examples = (0..3)
+            .map(|k| {
+                let g = 0.5 + 0.25 * k as f64;
+                let times: Vec<f64> = (0..=20).map(|j| j as f64 * 0.05).collect();
+                let positions = times
+                    .iter()
+                    .map(|&t| dmp::minimum_jerk(0.0, g, 1.0, t).0)
+                    .collect();
+                Example {
+                    query: vec![g],
+                    trajectory: Trajectory::from_positions(times, 1, positions).unwrap(),
+                    periodic: None,
+                    extras: vec![],
+                }
+            })
+            .collect();
+        let library = TaskLibrary::new(examples, LibraryConfig::discrete(5)).unwrap();
+        let goal_model = convert::goal_model(&library);
+        Arc::new(TaskModel {
+            task: task.to_string(),
+            version,
+            config: v1::TaskConfig::default(),
+            library,
+            ids: vec!["a".into(), "b".into(), "c".into()],
+            goal_model,
+        })
+    }
+
+    fn put(cache: &ModelCache, task: &str, version: u64) {
+        assert!(cache.slot(task).set(model(task, version)).is_ok());
+    }
+
+    /// Past its capacity the cache evicts the least recently used task, not the oldest one.
+    #[test]
+    fn a_full_cache_evicts_the_least_recently_used_task() {
+        let cache = ModelCache::new(2);
+        put(&cache, "a", 1);
+        put(&cache, "b", 1);
+        cache.slot("a"); // a request for a: b is now the least recently used
+        put(&cache, "c", 1);
+        assert_eq!(cache.len(), 2);
+        assert!(cache.contains("a") && cache.contains("c"));
+        assert!(!cache.contains("b"));
+    }
+
+    /// A delete event frees the task's model whatever its version; a change event drops only
+    /// models older than it.
+    #[test]
+    fn deletes_free_the_model_and_changes_drop_only_older_models() {
+        let cache = ModelCache::new(4);
+        put(&cache, "kept", 5);
+        put(&cache, "deleted", 5);
+        let event = |task: &str, version, deleted| v1::TaskChanged {
+            task: task.into(),
+            version,
+            deleted,
+        };
+        cache.on_change(&event("kept", 5, false));
+        assert!(
+            cache.contains("kept"),
+            "an event of the cached version keeps it"
+        );
+        cache.on_change(&event("deleted", 0, true));
+        assert!(!cache.contains("deleted"));
+        assert_eq!(cache.len(), 1);
+        cache.on_change(&event("kept", 6, false));
+        assert!(cache.is_empty());
+    }
 }

@@ -23,6 +23,13 @@ use zenoh::sample::Sample;
 /// replica die before answering), and how long a seen answer is remembered.
 const PENDING_TTL: Duration = Duration::from_secs(60);
 
+/// Most put requests remembered for a take-over, and most seen answers remembered. Both maps
+/// are pruned after [`PENDING_TTL`], so they hold at most the requests of the last minute; the
+/// cap bounds them under a flood too (each pending entry holds its request, at most
+/// `Limits::max_request_bytes`). Past it a request is not remembered: should its winner die
+/// before answering, the client's own retry (same request id) covers it.
+const MAX_REMEMBERED: usize = 65_536;
+
 /// The string hashed to pick the replica of a request with an id.
 pub(crate) fn route_key(task: &str, request_id: &str) -> String {
     format!("{task}/{request_id}")
@@ -76,6 +83,8 @@ struct View {
     /// The live generalizer instances, this one included.
     live: BTreeSet<String>,
     /// Instances whose token disappeared (so a late liveliness-query reply cannot revive them).
+    /// Grows by one short name per replica departure this replica sees (a restart of a
+    /// replica), which is small for the life of a service; not bounded further.
     gone: HashSet<String>,
     /// Put requests won by another replica and not answered yet, by route key.
     pending: HashMap<String, Pending>,
@@ -178,7 +187,7 @@ impl Replicas {
     pub(crate) fn defer(&self, key: String, winner: String, sample: Sample) {
         let mut v = self.lock();
         let now = v.prune();
-        if !v.answered.contains_key(&key) {
+        if !v.answered.contains_key(&key) && v.pending.len() < MAX_REMEMBERED {
             v.pending.insert(
                 key,
                 Pending {
@@ -194,7 +203,9 @@ impl Replicas {
         let mut v = self.lock();
         let now = v.prune();
         v.pending.remove(key);
-        v.answered.insert(key.to_string(), now);
+        if v.answered.len() < MAX_REMEMBERED {
+            v.answered.insert(key.to_string(), now);
+        }
     }
 
     /// The pending requests `dead` was to answer that now fall to this replica; the others are

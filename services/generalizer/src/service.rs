@@ -6,9 +6,11 @@
 use crate::model::{ModelCache, follow_changes};
 use crate::replicas::{Replicas, payload_route_key, route_key};
 use dmplab_client::Client;
+use dmplab_common::Limits;
 use dmplab_common::convert::{self, PolicyContext};
+use dmplab_common::limits::Payload;
 use dmplab_common::payload;
-use dmplab_common::wire::{error, malformed};
+use dmplab_common::wire::error;
 use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode};
@@ -38,18 +40,29 @@ struct Shared {
     cache: ModelCache,
     instance: String,
     replicas: Replicas,
+    limits: Limits,
 }
 
-/// Starts a generalizer named `instance` on `session`. Instance names must be unique among the
-/// replicas (they are hashed to share the requests out).
+/// Starts a generalizer named `instance` on `session`, with the default [`Limits`]. Instance
+/// names must be unique among the replicas (they are hashed to share the requests out).
 pub async fn serve(session: Session, instance: &str) -> anyhow::Result<GeneralizerService> {
+    serve_with_limits(session, instance, Limits::default()).await
+}
+
+/// [`serve`] with `limits` on the requests it accepts.
+pub async fn serve_with_limits(
+    session: Session,
+    instance: &str,
+    limits: Limits,
+) -> anyhow::Result<GeneralizerService> {
     let shared = Arc::new(Shared {
         // Shorter than a client's default wait, so "library unavailable" reaches the client.
         client: Client::new(session.clone()).with_timeout(std::time::Duration::from_secs(5)),
         session: session.clone(),
-        cache: ModelCache::default(),
+        cache: ModelCache::new(limits.max_cached_models),
         instance: instance.to_string(),
         replicas: Replicas::new(instance),
+        limits,
     });
     let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
     let mut tasks = Vec::new();
@@ -102,11 +115,9 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
     {
         let shared = shared.clone();
         tasks.push(
-            follow_changes(&session, move |event| {
-                shared.cache.invalidate(&event.task, event.version)
-            })
-            .await
-            .map_err(z)?,
+            follow_changes(&session, move |event| shared.cache.on_change(&event))
+                .await
+                .map_err(z)?,
         );
     }
 
@@ -155,8 +166,12 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
                     let key = query.key_expr().as_str().to_string();
                     let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
                     let encoding = query.encoding().cloned().unwrap_or_default();
-                    let (format, decoded) =
-                        payload::decode::<v1::GeneralizeRequest>(&encoding, query.payload());
+                    let (format, decoded) = payload::decode_within::<v1::GeneralizeRequest>(
+                        &encoding,
+                        query.payload(),
+                        &shared.limits,
+                        Payload::Query,
+                    );
                     let route = match &decoded {
                         Ok(r) if !r.request_id.is_empty() => route_key(&task, &r.request_id),
                         _ => payload_route_key(
@@ -169,7 +184,7 @@ pub async fn serve(session: Session, instance: &str) -> anyhow::Result<Generaliz
                         return;
                     }
                     let reply = match decoded {
-                        Err(e) => failure(String::new(), malformed(&e)),
+                        Err(e) => failure(String::new(), e),
                         Ok(request) => {
                             let robot = request.robot.clone();
                             let reply = shared.answer(&task, request, false).await;
@@ -237,8 +252,12 @@ impl Shared {
     async fn on_put(&self, sample: Sample, take_over: bool) {
         let key = sample.key_expr().as_str().to_string();
         let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
-        let (format, decoded) =
-            payload::decode::<v1::GeneralizeRequest>(sample.encoding(), Some(sample.payload()));
+        let (format, decoded) = payload::decode_within::<v1::GeneralizeRequest>(
+            sample.encoding(),
+            Some(sample.payload()),
+            &self.limits,
+            Payload::Query,
+        );
         let id_ok =
             matches!(&decoded, Ok(r) if keys::check_id("request_id", &r.request_id).is_ok());
         let route = match &decoded {
@@ -256,11 +275,7 @@ impl Shared {
             }
         }
         let (request_id, robot, reply) = match decoded {
-            Err(e) => (
-                String::new(),
-                String::new(),
-                failure(String::new(), malformed(&e)),
-            ),
+            Err(e) => (String::new(), String::new(), failure(String::new(), e)),
             Ok(request) => {
                 let (id, robot) = (request.request_id.clone(), request.robot.clone());
                 (id, robot, self.answer(&task, request, true).await)
@@ -340,6 +355,7 @@ impl Shared {
         needs_id: bool,
     ) -> Result<v1::Policy, v1::Error> {
         let invalid = |m: String, f: &str| error(ErrorCode::InvalidArgument, m, f);
+        self.limits.check_request(&request)?;
         if !request.task.is_empty() && request.task != task {
             return Err(invalid(
                 format!(

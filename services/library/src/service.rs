@@ -1,10 +1,12 @@
 //! The library's Zenoh shell: a subscriber for demonstration puts, one queryable per request
 //! key, change events, a liveliness token. Storage work runs on tokio's blocking pool, never on
-//! Zenoh's threads or the async workers.
+//! Zenoh's threads or the async workers. Payloads beyond the store's [`dmplab_common::Limits`]
+//! are refused before they are decoded; the store checks the sizes of what they hold.
 
 use crate::store::Store;
+use dmplab_common::limits::Payload;
 use dmplab_common::payload;
-use dmplab_common::wire::{error, malformed};
+use dmplab_common::wire::error;
 use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode};
@@ -67,13 +69,17 @@ pub async fn serve(
                     keys::chunk(&key, 2).unwrap_or_default().to_string(),
                     keys::chunk(&key, 4).unwrap_or_default().to_string(),
                 );
-                let (format, decoded) =
-                    payload::decode::<v1::Demonstration>(sample.encoding(), Some(sample.payload()));
+                let (format, decoded) = payload::decode_within::<v1::Demonstration>(
+                    sample.encoding(),
+                    Some(sample.payload()),
+                    store.limits(),
+                    Payload::Demonstration,
+                );
                 let store = store.clone();
                 let session = session.clone();
                 tokio::spawn(async move {
                     let result = match decoded {
-                        Err(e) => Err(malformed(&e)),
+                        Err(e) => Err(e),
                         Ok(mut d) => {
                             if d.id.is_empty() {
                                 d.id = id.clone();
@@ -209,10 +215,14 @@ async fn handle(session: &Session, store: &Arc<Store>, query: Query) {
     let encoding = query.encoding().cloned().unwrap_or_default();
     match verb.as_str() {
         "store" => {
-            let (format, decoded) =
-                payload::decode::<v1::DemonstrationBatch>(&encoding, query.payload());
+            let (format, decoded) = payload::decode_within::<v1::DemonstrationBatch>(
+                &encoding,
+                query.payload(),
+                store.limits(),
+                Payload::Store,
+            );
             let result = match decoded {
-                Err(e) => Err(malformed(&e)),
+                Err(e) => Err(e),
                 Ok(batch) => {
                     let (store, t) = (store.clone(), task.clone());
                     blocking(move || store.store(&t, &batch)).await
@@ -224,11 +234,15 @@ async fn handle(session: &Session, store: &Arc<Store>, query: Query) {
             reply(&query, format, &store_reply(result)).await;
         }
         "delete" => {
-            let (format, decoded) =
-                payload::decode::<v1::DeleteRequest>(&encoding, query.payload());
+            let (format, decoded) = payload::decode_within::<v1::DeleteRequest>(
+                &encoding,
+                query.payload(),
+                store.limits(),
+                Payload::Delete,
+            );
             let whole_task = decoded.as_ref().is_ok_and(|r| r.all);
             let result = match decoded {
-                Err(e) => Err(malformed(&e)),
+                Err(e) => Err(e),
                 Ok(request) => {
                     let (store, t) = (store.clone(), task.clone());
                     blocking(move || store.delete(&t, &request)).await
@@ -240,8 +254,7 @@ async fn handle(session: &Session, store: &Arc<Store>, query: Query) {
             reply(&query, format, &store_reply(result)).await;
         }
         "config" => {
-            let bytes = query.payload().map(|p| p.to_bytes()).unwrap_or_default();
-            let (format, result) = if bytes.is_empty() {
+            let (format, result) = if query.payload().is_none_or(|p| p.is_empty()) {
                 let store = store.clone();
                 let t = task.clone();
                 (
@@ -249,10 +262,14 @@ async fn handle(session: &Session, store: &Arc<Store>, query: Query) {
                     blocking(move || store.config(&t)).await,
                 )
             } else {
-                let (format, decoded) =
-                    payload::decode::<v1::TaskConfig>(&encoding, query.payload());
+                let (format, decoded) = payload::decode_within::<v1::TaskConfig>(
+                    &encoding,
+                    query.payload(),
+                    store.limits(),
+                    Payload::Config,
+                );
                 let result = match decoded {
-                    Err(e) => Err(malformed(&e)),
+                    Err(e) => Err(e),
                     Ok(config) => {
                         let (writer, t) = (store.clone(), task.clone());
                         let r = blocking(move || writer.set_config(&t, &config)).await;

@@ -7,6 +7,7 @@
 //! dimension, query points per task) is rebuilt on open and makes validation of a new example
 //! O(1) in the size of its task.
 
+use dmplab_common::Limits;
 use dmplab_common::convert::{self, resolve_config};
 use dmplab_common::wire::error;
 use dmplab_proto::v1::{self, ErrorCode, MovementKind};
@@ -55,6 +56,7 @@ fn storage_error(e: impl std::fmt::Display) -> v1::Error {
 pub struct Store {
     db: Database,
     index: Mutex<HashMap<String, TaskIndex>>,
+    limits: Limits,
 }
 
 impl Store {
@@ -72,9 +74,22 @@ impl Store {
         let store = Self {
             db,
             index: Mutex::new(HashMap::new()),
+            limits: Limits::default(),
         };
         store.rebuild_index()?;
         Ok(store)
+    }
+
+    /// The store with `limits` on what it accepts (the defaults otherwise). Limits bound new
+    /// input: what is stored already stays readable if they are lowered.
+    pub fn with_limits(mut self, limits: Limits) -> Self {
+        self.limits = limits;
+        self
+    }
+
+    /// The limits on what the store (and the library service in front of it) accepts.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
     }
 
     fn rebuild_index(&self) -> anyhow::Result<()> {
@@ -130,6 +145,7 @@ impl Store {
                 "demonstrations",
             ));
         }
+        self.limits.check_batch(batch)?;
         let mut index = self.index.lock().unwrap_or_else(|p| p.into_inner());
         let current = index.get(task).cloned().unwrap_or_default();
         let exists = !current.ids.is_empty();
@@ -185,6 +201,7 @@ impl Store {
                 ));
             }
             validate_into(&mut next, d, &config, &field)?;
+            self.limits.check_examples(next.ids.len())?;
             let mut stored = d.clone();
             stored.task = task.to_string();
             encoded.push((d.id.clone(), stored.encode_to_vec()));
@@ -220,6 +237,7 @@ impl Store {
         task: &str,
         request: &v1::DeleteRequest,
     ) -> Result<v1::StoreAck, v1::Error> {
+        self.limits.check_delete(request)?;
         let mut index = self.index.lock().unwrap_or_else(|p| p.into_inner());
         let Some(current) = index
             .get(task)
@@ -297,6 +315,7 @@ impl Store {
     ) -> Result<v1::TaskConfig, v1::Error> {
         dmplab_proto::keys::check_id("task", task)
             .map_err(|e| error(ErrorCode::InvalidArgument, e.to_string(), "task"))?;
+        self.limits.check_config(config)?;
         let mut index = self.index.lock().unwrap_or_else(|p| p.into_inner());
         let current = index.get(task).cloned().unwrap_or_default();
         let resolved = resolve_config(Some(config), MovementKind::Unspecified)?;
