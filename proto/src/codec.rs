@@ -101,6 +101,10 @@ pub fn encode<M: Message + Serialize>(format: Format, message: &M) -> Vec<u8> {
 }
 
 #[cfg(test)]
+#[path = "codec_properties.rs"]
+mod properties;
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use crate::v1::{GeneralizeRequest, QueryOptions, Variant};

@@ -2,10 +2,13 @@
 //!
 //! Architecture invariant: this crate is the only definition of the wire. It holds the generated
 //! types, the codec that maps a payload encoding (protobuf or proto3 JSON) to bytes, and the key
-//! space; nothing else.
+//! space; nothing else, but for the mutations of valid payloads that the fuzz tests feed the
+//! services (`mutate`, feature `fuzz`).
 
 pub mod codec;
 pub mod keys;
+#[cfg(any(test, feature = "fuzz"))]
+pub mod mutate;
 
 /// Generated types of package `dmplab.v1`. Their doc comments are the `.proto` file's comments,
 /// written for protobuf readers (`<task>` is a key placeholder there, `[3]` an index), so rustdoc's
