@@ -312,7 +312,9 @@ pub fn from_dmp(e: &dmp::Error, prefix: &str, ids: &[String]) -> v1::Error {
                 nearest_distance
             ),
             field: field("query"),
-            nearest_distance: *nearest_distance,
+            // A query far enough out overflows the distance to infinity, which proto3 JSON
+            // would carry as null (an undecodable reply): the largest double says the same.
+            nearest_distance: nearest_distance.min(f64::MAX),
             nearest_example: name(*nearest_index),
         },
         E::Empty(_) => error(ErrorCode::InvalidArgument, message, field("")),
