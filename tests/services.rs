@@ -477,74 +477,150 @@ async fn generalizer_picks_up_a_library_change_and_the_library_survives_a_restar
     assert_eq!(after, before);
 }
 
-#[test]
-fn sigkill_during_bulk_import_keeps_every_acknowledged_example() {
-    let dir = tempdir("sigkill");
-    let port = port();
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_dmplab"))
+/// `dmplab library` as a child process on `dir`, listening on `port`.
+fn spawn_library(dir: &std::path::Path, port: u16, instance: &str) -> std::process::Child {
+    std::process::Command::new(env!("CARGO_BIN_EXE_dmplab"))
         .args(["library", "--data"])
-        .arg(&dir)
+        .arg(dir)
         .args([
             "-l",
             &endpoint(port),
             "--no-multicast-scouting",
             "--instance",
-            "killed",
+            instance,
         ])
         .stderr(std::process::Stdio::null())
         .spawn()
-        .unwrap();
+        .unwrap()
+}
+
+/// SIGKILL of the library process on its `KILL_AT`-th acknowledgement, with at least
+/// `IN_FLIGHT` further multi-example stores sent and unanswered; then a restart on the same
+/// database. Every acknowledged batch must be there, example for example, and every
+/// unacknowledged one entirely or not at all (redb commits a batch in one transaction). Prints a
+/// `sigkill:` line for `scripts/sigkill-stress.sh`.
+#[test]
+fn sigkill_with_stores_in_flight_keeps_acknowledged_batches_and_no_batch_in_part() {
+    const PER_BATCH: usize = 3;
+    const KILL_AT: usize = 4;
+    const IN_FLIGHT: usize = 8;
+    let dir = tempdir("sigkill");
+    let examples = reaching_examples();
+    let batches: Vec<v1::DemonstrationBatch> = examples
+        .chunks(PER_BATCH)
+        .enumerate()
+        .map(|(k, chunk)| {
+            let mut b = reaching_batch("bulk", chunk);
+            for (j, d) in b.demonstrations.iter_mut().enumerate() {
+                d.id = format!("b{k:02}-{j}");
+            }
+            b
+        })
+        .collect();
+    // Enough batches to keep IN_FLIGHT pending until the kill, refilling after each ack.
+    assert!(batches.len() >= KILL_AT + IN_FLIGHT + KILL_AT - 1);
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .unwrap();
-    let acked: Vec<String> = rt.block_on(async {
-        let session = open(&[], &[endpoint(port)]).await;
-        wait_alive(&session, "library", "*").await;
+    let first_port = port();
+    let mut child = spawn_library(&dir, first_port, "killed");
+    let (acked, pending_at_kill) = rt.block_on(async {
+        let session = open(&[], &[endpoint(first_port)]).await;
+        wait_alive(&session, "library", "killed").await;
         let client = Client::new(session).with_timeout(Duration::from_secs(5));
-        let examples = reaching_examples();
-        let mut acked = Vec::new();
-        // Store one example per request; kill the process after ten acknowledgements while
-        // further stores are in flight.
-        let mut pending = Vec::new();
-        for (k, e) in examples.iter().enumerate() {
-            let mut b = reaching_batch("bulk", std::slice::from_ref(e));
-            b.demonstrations[0].id = format!("e{k:03}");
-            let c = client.clone();
-            pending.push(tokio::spawn(async move { c.store(&b).await }));
-            if k == 12 {
-                // Let some finish, then kill mid-stream.
-                tokio::time::sleep(Duration::from_millis(300)).await;
-                let _ = std::process::Command::new("kill")
-                    .args(["-9", &child.id().to_string()])
-                    .status();
+        let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+        let send = |k: usize| {
+            let (client, batch, tx) = (client.clone(), batches[k].clone(), tx.clone());
+            tokio::spawn(async move {
+                let _ = tx.send((k, client.store(&batch).await));
+            });
+        };
+        let mut sent = 0;
+        while sent < KILL_AT + IN_FLIGHT {
+            send(sent);
+            sent += 1;
+        }
+        let (mut answered, mut acked, mut pending_at_kill) = (0, Vec::new(), None);
+        while answered < sent {
+            let (k, result) = rx.recv().await.unwrap();
+            answered += 1;
+            match result {
+                // Acknowledgements already on their way when the process died count too.
+                Ok(_) => acked.push(k),
+                Err(e) => assert!(
+                    pending_at_kill.is_some(),
+                    "store {k} failed before the kill: {e:?}"
+                ),
+            }
+            if pending_at_kill.is_none() {
+                if acked.len() == KILL_AT {
+                    child.kill().unwrap();
+                    pending_at_kill = Some(sent - answered);
+                } else {
+                    send(sent);
+                    sent += 1;
+                }
             }
         }
-        for p in pending {
-            if let Ok(Ok(ack)) = p.await {
-                acked.extend(ack.ids);
-            }
-        }
-        acked
+        (acked, pending_at_kill.expect("the library was killed"))
     });
-    let _ = child.wait();
+    let status = child.wait().unwrap();
     assert!(
-        !acked.is_empty(),
-        "some stores were acknowledged before the kill"
+        !status.success(),
+        "the library died of the signal: {status}"
     );
-    assert!(acked.len() < 45, "the kill interrupted the import");
-    let store =
-        dmplab_library::Store::open(&dir).expect("the database reopens clean after SIGKILL");
-    let stored: Vec<String> = store
-        .demonstrations("bulk")
-        .unwrap()
+    assert!(
+        pending_at_kill >= IN_FLIGHT,
+        "only {pending_at_kill} stores were pending at the kill"
+    );
+    let second_port = port();
+    let mut restarted = spawn_library(&dir, second_port, "restarted");
+    let snapshot = rt.block_on(async {
+        let session = open(&[], &[endpoint(second_port)]).await;
+        wait_alive(&session, "library", "restarted").await;
+        Client::new(session).snapshot("bulk").await.unwrap()
+    });
+    restarted.kill().unwrap();
+    let _ = restarted.wait();
+    let stored: HashMap<String, v1::Demonstration> = snapshot
+        .demonstrations
         .into_iter()
-        .map(|d| d.id)
+        .map(|d| (d.id.clone(), d))
         .collect();
-    for id in &acked {
-        assert!(stored.contains(id), "acknowledged {id} survived");
+    let mut lost = 0;
+    let mut committed_unacked = 0;
+    for (k, batch) in batches.iter().enumerate() {
+        let present = batch
+            .demonstrations
+            .iter()
+            .filter(|d| stored.get(&d.id) == Some(*d))
+            .count();
+        if acked.contains(&k) {
+            lost += batch.demonstrations.len() - present;
+        } else {
+            assert!(
+                present == 0 || present == batch.demonstrations.len(),
+                "unacknowledged batch {k} is in part: {present} of {}",
+                batch.demonstrations.len()
+            );
+            committed_unacked += usize::from(present > 0);
+        }
     }
+    let acked_late = acked.len() - KILL_AT;
+    eprintln!(
+        "sigkill: 1 kill, {} batches acknowledged ({} examples), {pending_at_kill} pending at the kill: {acked_late} acknowledged after it, {committed_unacked} stored unacknowledged, {} not stored; {lost} acknowledged examples lost",
+        acked.len(),
+        acked.len() * PER_BATCH,
+        pending_at_kill - acked_late - committed_unacked
+    );
+    assert_eq!(lost, 0, "acknowledged examples were lost");
+    assert_eq!(
+        stored.len(),
+        (acked.len() + committed_unacked) * PER_BATCH,
+        "nothing but the sent batches is stored"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
