@@ -32,6 +32,7 @@ use zenoh::Session;
 use zenoh::bytes::Encoding;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
+use zenoh::qos::CongestionControl;
 use zenoh::sample::Sample;
 
 mod common;
@@ -387,6 +388,8 @@ impl Lab {
         self.client
             .put(key, case.bytes.clone())
             .encoding(case.encoding.clone())
+            // The test's own inputs must arrive: Zenoh's default drops puts under congestion.
+            .congestion_control(CongestionControl::Block)
             .await
             .unwrap();
     }
@@ -500,6 +503,7 @@ impl Lab {
         self.client
             .put(keys::robot_trajectory(ROBOT), encode(Format::Protobuf, &p))
             .encoding(Encoding::APPLICATION_PROTOBUF)
+            .congestion_control(CongestionControl::Block)
             .await
             .unwrap();
         *self
