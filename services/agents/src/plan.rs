@@ -233,6 +233,9 @@ const APPROACH_TOLERANCE: f64 = 1e-3;
 /// The approach's peak joint speed as a fraction of the limit.
 const APPROACH_SPEED: f64 = 0.5;
 const MIN_APPROACH: f64 = 0.5;
+/// Longest approach (s): its limit check steps through every servo tick, so a policy that starts
+/// absurdly far from the robot (e.g. a goal of 1e300 rad) must be rejected, not simulated.
+const MAX_APPROACH: f64 = 60.0;
 
 /// Validates `wire` for `robot`, starting from `state`. `busy`: another execution is running,
 /// so this one preempts it and starts from the current state without an approach move.
@@ -496,6 +499,14 @@ fn plan_approach(
                 / (APPROACH_SPEED * robot.limits[j].max_velocity)
         })
         .fold(MIN_APPROACH, f64::max);
+    if !(duration <= MAX_APPROACH) {
+        return Err(Rejection::invalid(
+            format!(
+                "reaching the policy's start would take {duration:.3e} s (at most {MAX_APPROACH} s)"
+            ),
+            "policy",
+        ));
+    }
     let mut last_violation = None;
     for _ in 0..8 {
         let segments: Vec<Quintic> = (0..joints.len())
