@@ -4,11 +4,12 @@
 # case kind and the number of panics (must be 0), and fails on the first case whose answer is
 # missing, late (10 s), undecodable, untyped or INTERNAL.
 #
-#   scripts/fuzz.sh [CASES] [SEED]
+#   scripts/fuzz.sh [CASES] [SEED] [ENTRIES]   (ENTRIES e.g. Store,DemoPut,Delete,Config,QueryGet,QueryPut)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/dmplab-target}"
 export DMPLAB_FUZZ_CASES="${1:-100000}"
 export DMPLAB_FUZZ_SEED="${2:-20100503}"
+export DMPLAB_FUZZ_ENTRIES="${3:-}"
 export RUST_LOG="${RUST_LOG:-error}"
 time cargo test --locked --test fuzz -- --nocapture

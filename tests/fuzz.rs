@@ -13,7 +13,8 @@
 //! every fuzzed policy, and at the end no thread of the process may have panicked.
 //!
 //! `DMPLAB_FUZZ_CASES` sets the number of cases (default 1000, about 10 s on 2 busy cores);
-//! `DMPLAB_FUZZ_SEED` the RNG seed (default fixed). `scripts/fuzz.sh` runs 100 000.
+//! `DMPLAB_FUZZ_SEED` the RNG seed (default fixed); `DMPLAB_FUZZ_ENTRIES` restricts the entry
+//! points (e.g. `Store,QueryGet`). `scripts/fuzz.sh` runs 100 000.
 
 use dmplab_agents::{AgentConfig, RobotKind};
 use dmplab_client::{Client, seed};
@@ -205,9 +206,11 @@ fn case_strategy(seeds: &Seeds) -> BoxedStrategy<Case> {
         (Entry::Policy, payloads(seeds.policies.clone())),
         (Entry::Target, payloads(seeds.targets.clone())),
     ];
+    let chosen = entries_chosen();
     let entries = proptest::strategy::Union::new(
         by_entry
             .into_iter()
+            .filter(|(entry, _)| chosen.contains(entry))
             .map(|(entry, s)| s.prop_map(move |p| (entry, p)).boxed()),
     );
     (
@@ -585,6 +588,25 @@ fn seeds(policy: v1::Policy, target: Vec<f64>) -> Seeds {
             true_position: target.clone(),
             query: target,
         }],
+    }
+}
+
+/// The entry points fuzzed: `DMPLAB_FUZZ_ENTRIES` (comma-separated names of [`Entry`], e.g.
+/// `Store,QueryGet`), all by default.
+fn entries_chosen() -> Vec<Entry> {
+    match std::env::var("DMPLAB_FUZZ_ENTRIES") {
+        Ok(list) if !list.trim().is_empty() => {
+            let chosen: Vec<Entry> = ENTRIES
+                .into_iter()
+                .filter(|e| list.split(',').any(|n| n.trim() == format!("{e:?}")))
+                .collect();
+            assert!(
+                !chosen.is_empty(),
+                "DMPLAB_FUZZ_ENTRIES={list} names no entry point"
+            );
+            chosen
+        }
+        _ => ENTRIES.to_vec(),
     }
 }
 
