@@ -499,7 +499,7 @@ fn plan_approach(
                 / (APPROACH_SPEED * robot.limits[j].max_velocity)
         })
         .fold(MIN_APPROACH, f64::max);
-    if !(duration <= MAX_APPROACH) {
+    if duration.is_nan() || duration > MAX_APPROACH {
         return Err(Rejection::invalid(
             format!(
                 "reaching the policy's start would take {duration:.3e} s (at most {MAX_APPROACH} s)"
