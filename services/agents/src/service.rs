@@ -22,6 +22,7 @@ use crate::robot::{AgentSettings, RobotKind};
 use crate::servo::{Command, Event, Servo, Snapshot};
 use dmplab_client::Client;
 use dmplab_common::Limits;
+use dmplab_common::convert;
 use dmplab_common::limits::Payload;
 use dmplab_common::payload;
 use dmplab_common::wire;
@@ -188,9 +189,15 @@ pub async fn serve_with(
                     Some(e) = feedback_rx.recv() => e,
                     else => break,
                 };
-                let (key, bytes, format) = match &event {
-                    Event::Feedback(m, f) => (&feedback_key, encode(*f, m), *f),
-                    Event::Report(m, f) => (&report_key, encode(*f, m.as_ref()), *f),
+                let (key, bytes, format) = match event {
+                    Event::Feedback(mut m, f) => {
+                        convert::feedback_for_wire(&mut m);
+                        (&feedback_key, encode(f, &m), f)
+                    }
+                    Event::Report(mut m, f) => {
+                        convert::report_for_wire(&mut m);
+                        (&report_key, encode(f, m.as_ref()), f)
+                    }
                 };
                 if let Err(e) = session
                     .put(key.as_str(), bytes)

@@ -270,13 +270,8 @@ impl Servo {
     fn abort_on_limit(&self, e: Execution, state: &JointState, v: LimitViolation) {
         let joint = self.kinematics.joint_names()[v.joint];
         let mut e = e;
-        e.limit_events.push(v1::LimitEvent {
-            joint: joint.to_string(),
-            limit: v.kind.name().to_string(),
-            value: v.value,
-            bound: v.bound,
-            time: e.elapsed,
-        });
+        e.limit_events
+            .push(crate::plan::limit_event(joint, &v, e.elapsed));
         let message = format!(
             "aborted: joint {joint} {} {:.4} beyond {:.4} at t = {:.3} s",
             v.kind.name(),

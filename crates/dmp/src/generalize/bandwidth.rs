@@ -200,7 +200,7 @@ pub struct BandwidthSelection {
 /// with an unanswered example cannot be the best (with the scales of
 /// [`query_scales`](crate::query_scales) every c > 1 answers every example). Among candidates
 /// whose errors tie (a plateau, as on every grid between c = 1 and sqrt 2), the one at the
-/// plateau's geometric centre is chosen ([`plateau_centre`] says why).
+/// plateau's geometric centre is chosen (the private `plateau_centre` says why).
 ///
 /// Why leave-one-out and not the paper's validation set: the library has no movements besides
 /// its examples, and "good answers without tuning" cannot ask for more. The paper notes that
