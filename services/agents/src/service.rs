@@ -22,7 +22,6 @@ use crate::robot::{AgentSettings, RobotKind};
 use crate::servo::{Command, Event, Servo, Snapshot};
 use dmplab_client::Client;
 use dmplab_common::Limits;
-use dmplab_common::convert;
 use dmplab_common::limits::Payload;
 use dmplab_common::payload;
 use dmplab_common::wire;
@@ -191,11 +190,11 @@ pub async fn serve_with(
                 };
                 let (key, bytes, format) = match event {
                     Event::Feedback(mut m, f) => {
-                        convert::feedback_for_wire(&mut m);
+                        dmplab_common::finite::feedback_for_wire(&mut m);
                         (&feedback_key, encode(f, &m), f)
                     }
                     Event::Report(mut m, f) => {
-                        convert::report_for_wire(&mut m);
+                        dmplab_common::finite::report_for_wire(&mut m);
                         (&report_key, encode(f, m.as_ref()), f)
                     }
                 };

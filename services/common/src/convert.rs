@@ -314,7 +314,7 @@ pub fn from_dmp(e: &dmp::Error, prefix: &str, ids: &[String]) -> v1::Error {
             field: field("query"),
             // A query far enough out overflows the distance to infinity, which proto3 JSON
             // would carry as null (an undecodable reply): the largest double says the same.
-            nearest_distance: finite_for_wire(*nearest_distance),
+            nearest_distance: crate::finite::finite_for_wire(*nearest_distance),
             nearest_example: name(*nearest_index),
         },
         E::Empty(_) => error(ErrorCode::InvalidArgument, message, field("")),
@@ -381,58 +381,6 @@ fn gains_to_wire(g: &Gains) -> v1::Gains {
         alpha_z: g.alpha_z,
         beta_z: g.beta_z,
         alpha_x: g.alpha_x,
-    }
-}
-
-/// A double as the wire can carry it: proto3 JSON has no literal for NaN or the infinities
-/// (serde writes `null`, which no decoder accepts back), so a non-finite value that a service
-/// must still report (a diverging rollout's joint value, a distance that overflowed) goes out as
-/// the largest finite number of its sign, NaN as `f64::MAX`. Messages keep the literal value.
-#[must_use]
-pub fn finite_for_wire(x: f64) -> f64 {
-    if x.is_finite() {
-        x
-    } else if x == f64::NEG_INFINITY {
-        -f64::MAX
-    } else {
-        f64::MAX
-    }
-}
-
-/// An execution report with every double made [`finite_for_wire`], as the agents publish it.
-pub fn report_for_wire(r: &mut v1::ExecutionReport) {
-    let fix = |v: &mut Vec<f64>| v.iter_mut().for_each(|x| *x = finite_for_wire(*x));
-    for x in [
-        &mut r.duration,
-        &mut r.cartesian_error,
-        &mut r.miss,
-        &mut r.joint_error,
-        &mut r.start_latency,
-        &mut r.regeneralize_time_us,
-    ] {
-        *x = finite_for_wire(*x);
-    }
-    fix(&mut r.final_joints);
-    fix(&mut r.final_end_effector);
-    fix(&mut r.landing);
-    fix(&mut r.target);
-    for e in &mut r.limit_events {
-        e.value = finite_for_wire(e.value);
-        e.bound = finite_for_wire(e.bound);
-        e.time = finite_for_wire(e.time);
-    }
-}
-
-/// Execution feedback with every double made [`finite_for_wire`].
-pub fn feedback_for_wire(f: &mut v1::ExecutionFeedback) {
-    f.time = finite_for_wire(f.time);
-    f.phase = finite_for_wire(f.phase);
-    for x in f
-        .joint_positions
-        .iter_mut()
-        .chain(f.end_effector.iter_mut())
-    {
-        *x = finite_for_wire(*x);
     }
 }
 
@@ -697,37 +645,6 @@ mod tests {
             })
             .collect();
         TaskLibrary::new(examples, LibraryConfig::discrete(20)).unwrap()
-    }
-
-    /// Reports with NaN and infinite numbers in them still encode to JSON that decodes.
-    #[test]
-    fn non_finite_report_values_become_the_largest_finite_numbers_and_decode() {
-        let mut r = v1::ExecutionReport {
-            cartesian_error: f64::INFINITY,
-            final_joints: vec![f64::NAN, 0.5, f64::NEG_INFINITY],
-            limit_events: vec![v1::LimitEvent {
-                value: f64::NAN,
-                bound: 1.0,
-                ..Default::default()
-            }],
-            ..Default::default()
-        };
-        report_for_wire(&mut r);
-        assert_eq!(r.cartesian_error, f64::MAX);
-        assert_eq!(r.final_joints, vec![f64::MAX, 0.5, -f64::MAX]);
-        assert_eq!(
-            (r.limit_events[0].value, r.limit_events[0].bound),
-            (f64::MAX, 1.0)
-        );
-        let json = encode(Format::Json, &r);
-        let back: v1::ExecutionReport = decode(Format::Json, &json).unwrap();
-        assert_eq!(back, r);
-        let mut f = v1::ExecutionFeedback {
-            joint_positions: vec![f64::INFINITY],
-            ..Default::default()
-        };
-        feedback_for_wire(&mut f);
-        assert_eq!(f.joint_positions, vec![f64::MAX]);
     }
 
     /// The goal model a policy carries, after the wire (both formats), evaluates to the same bits

@@ -673,9 +673,9 @@ pub(crate) fn limit_event(joint: &str, v: &LimitViolation, time: f64) -> v1::Lim
     v1::LimitEvent {
         joint: joint.to_string(),
         limit: v.kind.name().to_string(),
-        value: convert::finite_for_wire(v.value),
-        bound: convert::finite_for_wire(v.bound),
-        time: convert::finite_for_wire(time),
+        value: dmplab_common::finite::finite_for_wire(v.value),
+        bound: dmplab_common::finite::finite_for_wire(v.bound),
+        time: dmplab_common::finite::finite_for_wire(time),
     }
 }
 
