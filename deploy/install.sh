@@ -5,10 +5,10 @@
 #   deploy/install.sh --roles ROLE[,ROLE...] [--secrets DIR] [--tls DIR] [--connect ENDPOINT]...
 #                     [--prune] [path/to/dmplab]        (default: $CARGO_TARGET_DIR/release/dmplab)
 #
-# ROLE is router, library, generalizer, importer, client or agent-<robot id>. Each role gets a
+# ROLE is router, library, generalizer, importer, client, operator or agent-<robot id>. Each role gets a
 # system user and group of its own, named dmplab-<role>, and its secrets are readable by that
-# group only (root:dmplab-<role>, 0640; add a person to dmplab-client or dmplab-importer to let
-# them use that role):
+# group only (root:dmplab-<role>, 0640; add a person to dmplab-client, dmplab-operator or
+# dmplab-importer to let them use that role):
 #   router       /etc/dmplab/router.json5 (the router's own password), /etc/dmplab/passwords (every
 #                role's password: the usrpwd dictionary), /etc/dmplab/tls/ (ca.crt, the listen and
 #                connect certificates and their keys); /etc/dmplab/router.env (no secret, 0644);
@@ -16,8 +16,8 @@
 #                ~/.cache/dmplab-zenohd); the unit dmplab-router.service;
 #   <role>       /etc/dmplab/config/<role>.json5 (its user and password); /usr/local/bin/dmplab;
 #                the unit of its service (dmplab-library.service with /var/lib/dmplab owned by
-#                dmplab-library, dmplab-generalizer@.service, dmplab-agent@.service; importer
-#                and client are run by people and have none).
+#                dmplab-library, dmplab-generalizer@.service, dmplab-agent@.service; importer,
+#                client and operator are run by people and have none).
 # --secrets DIR  where the passwords come from: a directory made by deploy/passwords.sh (it
 #                needs only the files of this machine's roles). Without it the samples of deploy/
 #                are installed, and only where nothing is installed yet.
@@ -70,12 +70,12 @@ router=0 services=()
 for role in "${roles[@]}"; do
   case $role in
     router) router=1 ;;
-    library | generalizer | importer | client) services+=("$role") ;;
+    library | generalizer | importer | client | operator) services+=("$role") ;;
     agent-*)
       [[ $role =~ ^agent-[a-z0-9][a-z0-9_-]*$ ]] || die "bad robot id in $role"
       services+=("$role")
       ;;
-    *) die "unknown role $role (router, library, generalizer, importer, client, agent-<id>)" ;;
+    *) die "unknown role $role (router, library, generalizer, importer, client, operator, agent-<id>)" ;;
   esac
 done
 bin=${bin:-$target/release/dmplab}

@@ -25,7 +25,10 @@ pub struct QueryArgs {
     /// own-goal (default), literal-goal or local-linear.
     #[arg(long, default_value = "own-goal", value_parser = ["own-goal", "literal-goal", "local-linear"])]
     pub variant: String,
-    /// Also send the policy to this robot's trajectory key.
+    /// Have this robot execute the policy: the request goes to
+    /// dmplab/robots/<robot>/execute/<task> (a role the routers allow to command it, e.g.
+    /// `operator`), and the generalizer also sends the policy to the robot's trajectory key.
+    /// One request: not with --repeat or --put.
     #[arg(long)]
     pub robot: Option<String>,
     /// Benchmark: send the query this many times (request ids `<prefix>-<k>`) and print the
@@ -60,7 +63,8 @@ pub async fn query(args: QueryArgs) -> Result<()> {
         task: args.task.clone(),
         query: args.query.clone(),
         request_id: format!("cli-{}", std::process::id()),
-        robot: args.robot.clone().unwrap_or_default(),
+        // The robot is in the key (`Client::execute`), never in the payload.
+        robot: String::new(),
         options: Some(v1::QueryOptions {
             variant: variant as i32,
             omit_goal_model: !args.json,
@@ -68,6 +72,10 @@ pub async fn query(args: QueryArgs) -> Result<()> {
         }),
     };
     if args.repeat > 1 || args.put {
+        anyhow::ensure!(
+            args.robot.is_none(),
+            "--robot sends one request to the robot: it does not go with --repeat or --put"
+        );
         let prefix = args
             .id_prefix
             .clone()
@@ -89,7 +97,11 @@ pub async fn query(args: QueryArgs) -> Result<()> {
         );
         return Ok(());
     }
-    let p = client.generalize(&request).await.map_err(wire_error)?;
+    let answer = match &args.robot {
+        Some(robot) => client.execute(robot, &request).await,
+        None => client.generalize(&request).await,
+    };
+    let p = answer.map_err(wire_error)?;
     if args.json {
         println!("{}", String::from_utf8_lossy(&encode(Format::Json, &p)));
         return Ok(());

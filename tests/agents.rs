@@ -83,17 +83,21 @@ fn in_between(examples: &[Example], count: usize) -> Vec<Vec<f64>> {
     in_between_queries(&queries, count)
 }
 
+/// The policy of `query`: a plain query if `robot` is empty, else sent to the robot's execute
+/// key (so the robot executes it).
 async fn request(lab: &Lab, task: &str, query: &[f64], id: &str, robot: &str) -> v1::Policy {
-    lab.api()
-        .generalize(&v1::GeneralizeRequest {
-            task: task.into(),
-            query: query.to_vec(),
-            request_id: id.into(),
-            robot: robot.into(),
-            ..Default::default()
-        })
-        .await
-        .unwrap_or_else(|e| panic!("{task} {query:?}: {}", e.message))
+    let request = v1::GeneralizeRequest {
+        task: task.into(),
+        query: query.to_vec(),
+        request_id: id.into(),
+        ..Default::default()
+    };
+    let answer = if robot.is_empty() {
+        lab.api().generalize(&request).await
+    } else {
+        lab.api().execute(robot, &request).await
+    };
+    answer.unwrap_or_else(|e| panic!("{task} {query:?}: {}", e.message))
 }
 
 async fn report(lab: &Lab, id: &str) -> v1::ExecutionReport {

@@ -1,5 +1,6 @@
 //! Fuzzing of every service entry point: the library (store, demonstration put, delete,
-//! config), the generalizer (query by get and by put) and an agent (policy to its trajectory
+//! config), the generalizer (query by get and by put, and the same requests on a robot's execute
+//! key, for a robot without an agent) and an agent (policy to its trajectory
 //! key, target update), each on its own Zenoh peer session in this process, fed payloads made
 //! from valid messages by `dmplab_proto::mutate` (byte damage, JSON token damage, hostile values
 //! in well-formed protobuf), under a named, a missing or a wrong encoding, on the fuzzed task
@@ -49,6 +50,9 @@ const ROBOT: &str = "humanoid";
 /// The robot's task (the seed catalogue's), whose model the humanoid re-generalizes from when a
 /// target update moves its query far.
 const ROBOT_TASK: &str = "humanoid-reach";
+/// The robot of the fuzzed execute requests: no agent runs for it, so their policies (the
+/// generalizer publishes them on its trajectory key) are executed by no one.
+const AGENTLESS_ROBOT: &str = "fuzz-bot";
 const CASE_TIMEOUT: Duration = Duration::from_secs(10);
 const BATCH: usize = 100;
 
@@ -63,17 +67,21 @@ enum Entry {
     Config,
     QueryGet,
     QueryPut,
+    ExecuteGet,
+    ExecutePut,
     Policy,
     Target,
 }
 
-const ENTRIES: [Entry; 8] = [
+const ENTRIES: [Entry; 10] = [
     Entry::Store,
     Entry::DemoPut,
     Entry::Delete,
     Entry::Config,
     Entry::QueryGet,
     Entry::QueryPut,
+    Entry::ExecuteGet,
+    Entry::ExecutePut,
     Entry::Policy,
     Entry::Target,
 ];
@@ -203,6 +211,8 @@ fn case_strategy(seeds: &Seeds) -> BoxedStrategy<Case> {
         ),
         (Entry::QueryGet, payloads(seeds.queries.clone())),
         (Entry::QueryPut, payloads(seeds.queries.clone())),
+        (Entry::ExecuteGet, payloads(seeds.queries.clone())),
+        (Entry::ExecutePut, payloads(seeds.queries.clone())),
         (Entry::Policy, payloads(seeds.policies.clone())),
         (Entry::Target, payloads(seeds.targets.clone())),
     ];
@@ -439,17 +449,27 @@ impl Lab {
                     None => Err("empty TaskConfigReply".into()),
                 })
             }
-            Entry::QueryGet => {
-                let s = self.get(case, &keys::generalizer_query(task)).await?;
+            Entry::QueryGet | Entry::ExecuteGet => {
+                let key = if case.entry == Entry::QueryGet {
+                    keys::generalizer_query(task)
+                } else {
+                    keys::robot_execute(AGENTLESS_ROBOT, task)
+                };
+                let s = self.get(case, &key).await?;
                 answer::<v1::GeneralizeReply, _>(&s, case, generalize_verdict)
             }
-            Entry::QueryPut => {
+            Entry::QueryPut | Entry::ExecutePut => {
                 let id = match decode::<v1::GeneralizeRequest>(case.format(), &case.bytes) {
                     Ok(r) if keys::check_id("request_id", &r.request_id).is_ok() => r.request_id,
                     _ => "invalid-request-id".to_string(),
                 };
                 let expected = keys::policy(task, &id);
-                self.put(case, &keys::generalizer_query(task)).await;
+                let key = if case.entry == Entry::QueryPut {
+                    keys::generalizer_query(task)
+                } else {
+                    keys::robot_execute(AGENTLESS_ROBOT, task)
+                };
+                self.put(case, &key).await;
                 let s = Self::wait_for(&self.answers, |k| k == expected).await?;
                 answer::<v1::GeneralizeReply, _>(&s, case, generalize_verdict)
             }
@@ -648,9 +668,8 @@ async fn every_entry_point_answers_mutated_payloads_and_keeps_serving() {
     let centroid: Vec<f64> = (0..taught[0].len())
         .map(|i| taught.iter().map(|q| q[i]).sum::<f64>() / taught.len() as f64)
         .collect();
-    let mut ask = request(ROBOT_TASK, &centroid, "seed");
-    ask.robot = ROBOT.into();
-    let policy = lab.api.generalize(&ask).await.unwrap();
+    let ask = request(ROBOT_TASK, &centroid, "seed");
+    let policy = lab.api.execute(ROBOT, &ask).await.unwrap();
     let seeds = seeds(policy, taught[1].clone());
     let strategy = case_strategy(&seeds);
     let mut runner = TestRunner::new_with_rng(

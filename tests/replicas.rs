@@ -276,6 +276,20 @@ async fn no_request_is_lost_when_a_replica_dies_mid_stream() {
             .unwrap();
         put_ids.push(id);
     }
+    // Requests that command a robot are shared out and taken over by the same rule: their
+    // route is the task and request id, whichever key they came on.
+    let executes = lab
+        .client
+        .declare_publisher(keys::robot_execute("arm", "reach2"))
+        .await
+        .unwrap();
+    for (k, id) in victims_share("dies-x").into_iter().enumerate() {
+        executes
+            .put(encode(Format::Protobuf, &request("reach2", &query(k + 3), &id)))
+            .await
+            .unwrap();
+        put_ids.push(id);
+    }
     for (k, id) in victims_share("dies-w").into_iter().enumerate() {
         let c = client.clone();
         gets.push(tokio::spawn(async move {

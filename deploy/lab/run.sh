@@ -8,7 +8,8 @@
 #   host A 10.77.0.11  router, library, importer (seeding and imports)
 #   host B 10.77.0.12  router (also the robot PC's), two generalizer replicas
 #   host C 10.77.0.13  the robot PC: agents arm, hoap and humanoid; no router (they use B's)
-#   host D 10.77.0.14  router, a client: dmplab tour (robots), queries, benchmarks
+#   host D 10.77.0.14  router, a client and an operator: dmplab tour (robots, as the operator),
+#                      queries and benchmarks (as the client)
 #
 # Then it checks, printing PASS or FAIL for each: the robot PC holds only its agents' secrets
 # and every secret is readable by its own role's user only; every robot completes its queries
@@ -84,10 +85,10 @@ tag=$$
 # The users install.sh creates for this run, dl<pid>-<role>: they never collide with a real
 # installation on this machine, nor with another run of the lab.
 users=dl$tag-
-all_roles=(router library importer generalizer client agent-arm agent-hoap agent-humanoid)
+all_roles=(router library importer generalizer client operator agent-arm agent-hoap agent-humanoid)
 declare -A addr=([a]=10.77.0.11 [b]=10.77.0.12 [c]=10.77.0.13 [d]=10.77.0.14)
 declare -A roles=([a]=router,library,importer [b]=router,generalizer
-  [c]=agent-arm,agent-hoap,agent-humanoid [d]=router,client)
+  [c]=agent-arm,agent-hoap,agent-humanoid [d]=router,client,operator)
 routers=(a b d)
 declare -A pid=()
 namespaces=()
@@ -336,13 +337,14 @@ alive d 'dmplab/alive/generalizer/*' 2 && alive d 'dmplab/alive/agent/*' 3 || {
   die "the generalizers or agents are not visible from host D"
 }
 client() { on d $(run_as client) "$(bin d dmplab)" "$@"; } # client ARGS...: dmplab on D as the client
+operator() { on d $(run_as operator) "$(bin d dmplab)" "$@"; } # operator ARGS...: as the operator
 
 # --- 1. the robot demo across the hosts --------------------------------------------------------
-say "the robot tour on host D"
-client tour --part robots -c "$(cfg d client)" >"$work/log/tour.log" 2>&1
+say "the robot tour on host D, as the operator (the role that may command the robots)"
+operator tour --part robots -c "$(cfg d operator)" >"$work/log/tour.log" 2>&1
 rc=$?
 sed 's/^/  /' "$work/log/tour.log" | grep -v '^  $'
-verdict $rc "every robot completes its queries through the routers (tour --part robots from D: generalizers on B, agents on C through B's router, library on A)"
+verdict $rc "every robot completes its queries through the routers (tour --part robots from D as the operator: generalizers on B, agents on C through B's router, library on A)"
 
 # --- latency and throughput through the routers (D -> B, library on A) ---------------------------
 bench_cmd="dmplab query reaching 0.35 -0.05 -c client.json5"
@@ -428,7 +430,7 @@ tls_client_sub=$!
 trajectory_sub d "$work/tls-connect-router.json5" tls-router-sub
 tls_router_sub=$!
 sleep 0.8
-client query hoap-reach 0.15 -0.17 -0.015 --robot hoap -c "$(cfg d client)" >/dev/null 2>&1
+operator query hoap-reach 0.15 -0.17 -0.015 --robot hoap -c "$(cfg d operator)" >/dev/null 2>&1
 wait $arm_sub $hoap_sub $tls_client_sub $tls_router_sub
 got() { tail -1 "$work/$1.out"; }
 grep -q '^received 0$' "$work/arm-sub.out" && grep -q '^received 1$' "$work/hoap-sub.out"
@@ -445,6 +447,148 @@ on a "$probe" put "$(cfg a importer)" dmplab/library/lab-acl/demos/imp1 "$(demo_
 sleep 1
 tasks_json | grep -q '"task":"lab-acl"'
 verdict $? "the importer's put on demos/<id> is stored (control)"
+
+# --- 3b. who may do what: the role x action table ------------------------------------------------
+# Each cell is one action by one role's session, observed by a session that sees everything (a
+# TLS session of D's router with D's connect certificate and the router's login: the router
+# rule). "refused" is what Zenoh's ACL makes observable: a refused get ends at once without any
+# reply (the router's ingress interceptor answers it with the final response, not a timeout);
+# a refused put vanishes. So a refused cell is: no reply (get), no answer on
+# dmplab/policies/... (put), nothing with its request id on the robot's trajectory key and no
+# report from the robot's agent. An executed cell: the policy (get) or its answer (put), the
+# policy on the trajectory key and the agent's report, each carrying the cell's request id.
+# Without credentials or with a wrong password there is no session: the probe's open fails in
+# the handshake (exit 3), as in section 2.
+query_of() { # query_of ROBOT-TASK: the first query of the tour's row for that task, as "a,b,..."
+  awk -v t="$1" '$2 == t { print; exit }' "$work/log/tour.log" | grep -o '([^)]*)' | head -1 |
+    tr -d '() '
+}
+arm_q=$(query_of arm-throw)
+hoap_q=$(query_of hoap-reach)
+[ -n "$arm_q" ] && [ -n "$hoap_q" ] || check FAIL "the tour printed no arm-throw or hoap-reach query for the access table"
+observer=$work/tls-connect-router.json5
+actions=(query-get query-robot query-put exec-arm-get exec-arm-put exec-hoap-get exec-hoap-put store)
+declare -A action_title=([query-get]="query (get)" [query-robot]="query naming arm"
+  [query-put]="query (put)" [exec-arm-get]="execute arm (get)" [exec-arm-put]="execute arm (put)"
+  [exec-hoap-get]="execute hoap (get)" [exec-hoap-put]="execute hoap (put)" [store]="store")
+table_roles=(client operator importer agent-arm agent-hoap no-credentials wrong-password)
+# As designed (deploy/README.md, docs/reliability.md): one word per action, in the order above.
+declare -A designed=(
+  [client]="answered invalid answered refused refused refused refused refused"
+  [operator]="answered invalid answered executed executed executed executed refused"
+  [importer]="answered invalid answered refused refused refused refused stored"
+  [agent-arm]="answered invalid refused refused refused refused refused refused"
+  [agent-hoap]="answered invalid refused refused refused refused refused refused"
+  [no-credentials]="no-session no-session no-session no-session no-session no-session no-session no-session"
+  [wrong-password]="no-session no-session no-session no-session no-session no-session no-session no-session"
+)
+actor_of() { # actor_of ROLE: "HOST CONFIG" of the session the role's cells use
+  case $1 in
+    client | operator) echo "d $(cfg d "$1")" ;;
+    importer) echo "a $(cfg a importer)" ;;
+    agent-*) echo "c $(cfg c "$1")" ;;
+    no-credentials) echo "d $work/anonymous.json5" ;;
+    wrong-password) echo "d $work/wrong-password.json5" ;;
+  esac
+}
+request_json() { # request_json QUERY ID [ROBOT]
+  echo "{\"query\": [$1], \"requestId\": \"$2\"${3:+, \"robot\": \"$3\"}}"
+}
+# cell_args ACTION ID: sets `cell` to the probe's VERB KEY PAYLOAD and the WATCH keys of ACTION
+# (request id, or store task, ID)
+cell_args() {
+  local robot task q
+  case $1 in
+    query-get) cell=(get dmplab/generalizer/reaching/query "$(request_json 0.35,-0.05 "$2")"
+      'dmplab/robots/*/trajectory') ;;
+    query-robot) cell=(get dmplab/generalizer/reaching/query "$(request_json 0.35,-0.05 "$2" arm)"
+      dmplab/robots/arm/trajectory dmplab/robots/arm/report) ;;
+    query-put) cell=(put dmplab/generalizer/reaching/query "$(request_json 0.35,-0.05 "$2")"
+      "dmplab/policies/reaching/$2") ;;
+    exec-*)
+      robot=${1#exec-}
+      robot=${robot%-*}
+      if [ "$robot" = arm ]; then task=arm-throw q=$arm_q; else task=hoap-reach q=$hoap_q; fi
+      if [[ $1 == *-get ]]; then
+        cell=(get "dmplab/robots/$robot/execute/$task" "$(request_json "$q" "$2")"
+          "dmplab/robots/$robot/trajectory" "dmplab/robots/$robot/report")
+      else
+        cell=(put "dmplab/robots/$robot/execute/$task" "$(request_json "$q" "$2")"
+          "dmplab/policies/$task/$2" "dmplab/robots/$robot/trajectory" "dmplab/robots/$robot/report")
+      fi
+      ;;
+    store) cell=(get "dmplab/library/$2/store"
+      "{\"task\": \"$2\", \"demonstrations\": [$(demo_json s1 0.3)]}" "dmplab/library/$2/changed") ;;
+  esac
+}
+# signature ACTION WORD: the probe's output a cell of that outcome prints (seen: 1 for "some")
+signature() {
+  local get=0 watches
+  case $1 in *-get | query-robot | store) get=1 ;; esac
+  case $1 in query-get | query-put | store) watches=1 ;; query-robot | exec-*-get) watches=2 ;; *) watches=3 ;; esac
+  zeros=$(printf '0,%.0s' $(seq $watches)) ones=$(printf '1,%.0s' $(seq $watches))
+  zeros=${zeros%,} ones=${ones%,}
+  case $2 in
+    refused) [ $get -eq 1 ] && echo "reply=none seen=$zeros" || echo "reply=- seen=$zeros" ;;
+    answered) [ $get -eq 1 ] && echo "reply=policy seen=$zeros" || echo "reply=- seen=$ones" ;;
+    invalid) echo "reply=error:ERROR_CODE_INVALID_ARGUMENT seen=$zeros" ;;
+    executed) [ $get -eq 1 ] && echo "reply=policy seen=$ones" || echo "reply=- seen=$ones" ;;
+    stored) echo "reply=ack seen=$ones" ;;
+    no-session) echo "no-session" ;;
+  esac
+}
+# run_cell ROLE ACTION WORD: prints the cell's observation, normalized like `signature`
+run_cell() {
+  local host config id window out rc
+  read -r host config <<<"$(actor_of "$1")"
+  id="acl-$1-$2"
+  [ "$2" = store ] && id="lab-acl-store-$1"
+  # Cells designed to see everything end as soon as they do; the others watch for 3 s.
+  window=3
+  case $3 in executed | stored | answered) [[ $(signature "$2" "$3") == *seen=1* ]] && window=30 ;; esac
+  local cell
+  cell_args "$2" "$id"
+  out=$(on "$host" "$probe" act "$config" "$observer" "${cell[0]}" "${cell[1]}" "${cell[2]}" "$id" \
+    "$window" "${cell[@]:3}" 2>>"$work/log/acl-cells.log")
+  rc=$?
+  if [ $rc -eq 3 ]; then
+    echo no-session
+  elif [ $rc -ne 0 ]; then
+    echo "probe-exit-$rc"
+  else
+    sed -E 's/seen=.*/&,/; s/([=,])[1-9][0-9]*,/\11,/g; s/([=,])[1-9][0-9]*,/\11,/g; s/,$//' <<<"$out"
+  fi
+}
+say "the role x action table: each role's session tries each action (the rows run in parallel)"
+mkdir -p "$work/acl"
+for role in "${table_roles[@]}"; do
+  (
+    read -r -a words <<<"${designed[$role]}"
+    for k in "${!actions[@]}"; do
+      echo "${actions[$k]} ${words[$k]} $(run_cell "$role" "${actions[$k]}" "${words[$k]}")"
+    done >"$work/acl/$role"
+  ) &
+done
+wait
+printf '  %-15s' role
+for a in "${actions[@]}"; do printf ' | %-18s' "${action_title[$a]}"; done
+echo
+for role in "${table_roles[@]}"; do
+  printf '  %-15s' "$role"
+  while read -r action word observed; do
+    if [ "$observed" = "$(signature "$action" "$word")" ]; then
+      printf ' | %-18s' "$word PASS"
+      results+=("PASS: access $role x $action: $word")
+    else
+      printf ' | %-18s' "$word FAIL"
+      check FAIL "access $role x $action: designed $word ($(signature "$action" "$word")), observed $observed"
+    fi
+  done <"$work/acl/$role"
+  echo
+done
+cells=$(cat "$work"/acl/* | wc -l)
+[ "$cells" -eq $((${#table_roles[@]} * ${#actions[@]})) ]
+verdict $? "the role x action table: $cells cells, each as designed unless listed as FAIL above (refused: a get ends without a reply, a put vanishes; nothing on the robot's trajectory key, no report)"
 
 # --- 4. a generalizer replica dies during a stream of 200 queries ------------------------------
 # The victim is frozen (SIGSTOP) for 0.4 s before its SIGKILL, so that the requests it was to

@@ -81,6 +81,35 @@ pub fn generalizer_query(task: &str) -> String {
     format!("{ROOT}/generalizer/{task}/query")
 }
 
+/// A request that commands `robot`: generalized like a query of `task`, and the policy then
+/// published on [`robot_trajectory`]. The robot is part of the key so that a router's access
+/// control, which sees keys and not payloads, can decide who may command which robot.
+pub fn robot_execute(robot: &str, task: &str) -> String {
+    format!("{ROOT}/robots/{robot}/execute/{task}")
+}
+
+/// Where a generalize request was sent: a plain query of a task, or a command to a robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RequestKey<'a> {
+    pub task: &'a str,
+    /// The robot of an execute key; `None` for a plain query.
+    pub robot: Option<&'a str>,
+}
+
+/// Reads a [`generalizer_query`] or [`robot_execute`] key; `None` for any other key. The chunks
+/// are returned as they are: check them with [`check_id`].
+pub fn request_key(key: &str) -> Option<RequestKey<'_>> {
+    let chunks: Vec<&str> = key.split('/').collect();
+    match chunks.as_slice() {
+        [ROOT, "generalizer", task, "query"] => Some(RequestKey { task, robot: None }),
+        [ROOT, "robots", robot, "execute", task] => Some(RequestKey {
+            task,
+            robot: Some(robot),
+        }),
+        _ => None,
+    }
+}
+
 pub fn policy(task: &str, request_id: &str) -> String {
     format!("{ROOT}/policies/{task}/{request_id}")
 }
@@ -129,5 +158,32 @@ mod tests {
         assert_eq!(chunk(&k, 2), Some("reaching"));
         assert_eq!(chunk(&k, 4), Some("d7"));
         assert_eq!(chunk(&generalizer_query("t"), 2), Some("t"));
+    }
+
+    #[test]
+    fn request_keys_name_the_task_and_for_a_command_the_robot() {
+        assert_eq!(robot_execute("hoap", "reach"), "dmplab/robots/hoap/execute/reach");
+        assert_eq!(
+            request_key(&robot_execute("hoap", "reach")),
+            Some(RequestKey {
+                task: "reach",
+                robot: Some("hoap")
+            })
+        );
+        assert_eq!(
+            request_key(&generalizer_query("reach")),
+            Some(RequestKey {
+                task: "reach",
+                robot: None
+            })
+        );
+        for other in [
+            robot_trajectory("hoap"),
+            policy("reach", "r1"),
+            "dmplab/robots/hoap/execute/reach/more".to_string(),
+            "other/generalizer/reach/query".to_string(),
+        ] {
+            assert_eq!(request_key(&other), None, "{other}");
+        }
     }
 }

@@ -21,7 +21,7 @@ def main() -> int:
     parser.add_argument("-t", "--task", default="reaching", help="the task (default: reaching)")
     parser.add_argument("-q", "--query", type=float, nargs="+", default=[0.35, -0.05], help="the query point")
     parser.add_argument("--put", action="store_true", help="request by put + subscribe instead of get")
-    parser.add_argument("--robot", help="also send the policy to this robot's trajectory key")
+    parser.add_argument("--robot", help="have this robot execute the policy (the request goes to its execute key)")
     parser.add_argument("--dt", type=float, default=0.002, help="integration step (s)")
     parser.add_argument("--integrator", choices=["euler", "rk4", "abm4"], default="rk4")
     parser.add_argument("--plot", metavar="FILE", help="save a plot of the rollout (PNG, PDF, ...)")

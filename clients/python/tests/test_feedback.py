@@ -1,5 +1,5 @@
-"""A robot's execution seen from Python: a policy sent to the HOAP agent (the request names
-``robot = "hoap"``), its ExecutionFeedback stream on dmplab/robots/hoap/feedback and its
+"""A robot's execution seen from Python: a policy sent to the HOAP agent (``generalize(...,
+robot="hoap")``, a get on dmplab/robots/hoap/execute/<task>), its ExecutionFeedback stream on dmplab/robots/hoap/feedback and its
 ExecutionReport on dmplab/robots/hoap/report.
 
 This needs the robot agents inside `dmplab up` (agents ``arm``, ``hoap``, ``humanoid``, each
@@ -39,6 +39,7 @@ def test_feedback_stream_of_a_robot(client):
     feedback, reports = [], []
     with client.subscribe_feedback(ROBOT) as fb_sub, client.subscribe_reports(ROBOT) as rep_sub:
         policy = client.generalize(task, query, robot=ROBOT, request_id=rid)
+        assert policy.robot == ROBOT, "the execute key's robot is the policy's"
         deadline = time.monotonic() + 3.0 * policy.tau + 20.0
         report = None
         while report is None and time.monotonic() < deadline:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from dmplab_client import DmplabError, ErrorCode, GeneralizeReply, keys
+from dmplab_client import DmplabError, ErrorCode, GeneralizeReply, GeneralizeRequest, keys, wire
 
 
 def discrete_task(client):
@@ -66,6 +66,33 @@ def test_typed_errors(client, form):
         ask(task, [1e3] * dim)
     assert e.value.code == ErrorCode.OUTSIDE_SUPPORT
     assert e.value.nearest_example and e.value.nearest_distance > 1.0
+
+
+@pytest.mark.parametrize("form", ["get", "put"])
+def test_a_plain_query_naming_a_robot_is_refused(client, form):
+    """A request that commands a robot goes to the robot's execute key; a plain query whose
+    payload names a robot gets INVALID_ARGUMENT naming that key (and no robot gets it)."""
+    task, snap = discrete_task(client)
+    rid = f"py-named-{form}"
+    req = GeneralizeRequest(task=task, query=list(middle_query(snap)), request_id=rid, robot="hoap")
+    if form == "get":
+        reply = client.request(keys.generalizer_query(task), req, GeneralizeReply)
+    else:
+        with client.subscribe_policies(task, rid) as sub:
+            client.session.put(keys.generalizer_query(task), wire.to_json(req),
+                               encoding=zenoh.Encoding.APPLICATION_JSON)
+            reply = sub.recv(timeout=10)
+    assert reply is not None and reply.error is not None, reply
+    assert reply.error.code == ErrorCode.INVALID_ARGUMENT.value and reply.error.field == "robot"
+    assert keys.robot_execute("hoap", task) in reply.error.message
+
+
+def test_an_execute_request_naming_another_robot_is_refused(client):
+    task, snap = discrete_task(client)
+    req = GeneralizeRequest(task=task, query=list(middle_query(snap)), request_id="py-other", robot="arm")
+    reply = client.request(keys.robot_execute("hoap", task), req, GeneralizeReply)
+    assert reply.error is not None and reply.error.code == ErrorCode.INVALID_ARGUMENT.value
+    assert reply.error.field == "robot"
 
 
 def test_malformed_payloads(client):

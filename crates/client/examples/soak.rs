@@ -4,8 +4,8 @@
 //! Several clients, each on its own Zenoh session, mix for `--duration` seconds: valid queries
 //! (by get, and by put with the answer on `dmplab/policies/...`), invalid ones (NaN, wrong
 //! length, unknown task, bad bandwidth; each must get its typed error), stores and deletes in a
-//! task of their own (bounded: example ids repeat), policies sent to the HOAP-3 agent (a query
-//! naming the robot) and target updates to it. Every request id is counted: each get must see
+//! task of their own (bounded: example ids repeat), policies sent to the HOAP-3 agent (a request
+//! on its execute key) and target updates to it. Every request id is counted: each get must see
 //! exactly one reply, each put query one answer, each policy sent to the robot one execution
 //! report. Every `--window` seconds it prints the operations, the p50/p99 latency of the
 //! round trips (get: first reply; put: answer) and the resident memory (VmRSS) of each
@@ -295,10 +295,9 @@ async fn client_loop(
             }
             78..=85 => {
                 let q = &fixtures.hoap[rng.below(fixtures.hoap.len())];
-                let mut r = request("hoap-reach", q, &id);
-                r.robot = "hoap".into();
+                let r = request("hoap-reach", q, &id);
                 lock(&tally).policies_sent.push(id.clone());
-                let res = get_once(&session, &keys::generalizer_query("hoap-reach"), &r).await;
+                let res = get_once(&session, &keys::robot_execute("hoap", "hoap-reach"), &r).await;
                 (
                     Op::Policy,
                     res.and_then(|(s, t)| match generalize_result(&s) {

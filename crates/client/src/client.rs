@@ -152,7 +152,8 @@ impl Client {
             .map_err(|e| Failure::Final(unavailable(format!("get {key}: {e}"))))?;
         let reply = replies.recv_async().await.map_err(|_| {
             Failure::NoReply(unavailable(format!(
-                "no service answered {key} within {:?}",
+                "no service answered {key} within {:?} (none serves it, or the routers' \
+                 access control refused the request)",
                 self.timeout
             )))
         })?;
@@ -201,15 +202,38 @@ impl Client {
         }
     }
 
-    /// Asks the generalizer for a policy by `get` (retried with the same request id when no
-    /// replica answers, see [`Client::request_idempotent`]).
+    /// Asks the generalizer for a policy by `get` on `dmplab/generalizer/<task>/query` (retried
+    /// with the same request id when no replica answers, see [`Client::request_idempotent`]).
+    /// A plain query: a request that names a robot is answered with `INVALID_ARGUMENT` (use
+    /// [`Client::execute`]).
     pub async fn generalize(
         &self,
         request: &v1::GeneralizeRequest,
     ) -> Result<v1::Policy, v1::Error> {
-        let reply: v1::GeneralizeReply = self
-            .request_idempotent(&keys::generalizer_query(&request.task), Some(request))
-            .await?;
+        self.policy(&keys::generalizer_query(&request.task), request)
+            .await
+    }
+
+    /// Asks for the policy of `request` and has `robot` execute it: a get on
+    /// `dmplab/robots/<robot>/execute/<task>` (retried as [`Client::generalize`]); the generalizer
+    /// also publishes the policy on the robot's trajectory key. The request's own `robot` field
+    /// may be left empty. Only roles the routers allow to command that robot get through; a
+    /// refused request gets no reply (`UNAVAILABLE`).
+    pub async fn execute(
+        &self,
+        robot: &str,
+        request: &v1::GeneralizeRequest,
+    ) -> Result<v1::Policy, v1::Error> {
+        self.policy(&keys::robot_execute(robot, &request.task), request)
+            .await
+    }
+
+    async fn policy(
+        &self,
+        key: &str,
+        request: &v1::GeneralizeRequest,
+    ) -> Result<v1::Policy, v1::Error> {
+        let reply: v1::GeneralizeReply = self.request_idempotent(key, Some(request)).await?;
         match reply.result {
             Some(v1::generalize_reply::Result::Policy(p)) => Ok(p),
             Some(v1::generalize_reply::Result::Error(e)) => Err(e),

@@ -4,7 +4,7 @@
 //!
 //! - [`queries`]: the paper's studies (tasks `reaching`, `throwing`, `figure8`): policies asked
 //!   of the generalizer and executed here, on the simulated 2R arm of the studies.
-//! - [`robots`]: the robot tasks: requests naming a robot, executed by the robot agents, their
+//! - [`robots`]: the robot tasks: requests sent to each robot's execute key, executed by the robot agents, their
 //!   execution reports collected (the humanoid reaches for an object that moves while its
 //!   vision streams estimates).
 
@@ -16,7 +16,8 @@ use anyhow::Result;
 use dmplab_proto::v1;
 use std::time::Instant;
 
-/// Asks for the policy of `query` (request id `id`; executed by `robot` unless empty) and
+/// Asks for the policy of `query` (request id `id`; a plain query if `robot` is empty, else sent
+/// to the robot's execute key, so that `robot` executes it) and
 /// measures the answer's round trip (ms).
 async fn generalize(
     client: &Client,
@@ -29,14 +30,15 @@ async fn generalize(
         task: task.into(),
         query: query.to_vec(),
         request_id: id.into(),
-        robot: robot.into(),
         ..Default::default()
     };
     let started = Instant::now();
-    let policy = client
-        .generalize(&request)
-        .await
-        .map_err(|e| anyhow::anyhow!("{task} {query:?}: {}", e.message))?;
+    let answer = if robot.is_empty() {
+        client.generalize(&request).await
+    } else {
+        client.execute(robot, &request).await
+    };
+    let policy = answer.map_err(|e| anyhow::anyhow!("{task} {query:?}: {}", e.message))?;
     Ok((policy, started.elapsed().as_secs_f64() * 1e3))
 }
 

@@ -4,8 +4,12 @@
 //! nothing.
 //!
 //! Requests arrive by put on `dmplab/generalizer/<task>/query` (answered on
-//! `dmplab/policies/<task>/<request-id>`, and on the robot's trajectory key when the request names
-//! a robot) and by get on the same key (answered in the reply). Each request runs in its own
+//! `dmplab/policies/<task>/<request-id>`) and by get on the same key (answered in the reply).
+//! Requests that command a robot arrive the same two ways on
+//! `dmplab/robots/<robot>/execute/<task>`, and their policy is also published on
+//! `dmplab/robots/<robot>/trajectory`: the robot is in the key, so the routers' access control
+//! decides who may command it; a plain query that names a robot is refused
+//! (`INVALID_ARGUMENT`). Each request runs in its own
 //! task; model builds and large libraries' queries run on the blocking pool, so a slow build
 //! never delays queries of other tasks and many queries are served in parallel.
 //!

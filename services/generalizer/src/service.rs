@@ -1,7 +1,9 @@
-//! The generalizer's Zenoh shell: requests in (put and get on `dmplab/generalizer/<task>/query`),
-//! policies out, answered from the task models of [`crate::model`] by the replica that
-//! [`crate::replicas`] names; the liveliness tokens of the replicas and the answers of the others
-//! watched to keep that view current.
+//! The generalizer's Zenoh shell: requests in (put and get on `dmplab/generalizer/<task>/query`,
+//! plain queries, and on `dmplab/robots/<robot>/execute/<task>`, requests that command a robot,
+//! whose policy also goes out on `dmplab/robots/<robot>/trajectory`), policies out, answered from
+//! the task models of [`crate::model`] by the replica that [`crate::replicas`] names (both keys
+//! alike: the route of a request is its task and request id); the liveliness tokens of the
+//! replicas and the answers of the others watched to keep that view current.
 
 use crate::model::{ModelCache, follow_changes};
 use crate::replicas::{Replicas, payload_route_key, route_key};
@@ -139,78 +141,22 @@ pub async fn serve_with_limits(
         }));
     }
 
-    let requests = session
-        .declare_subscriber(keys::generalizer_query("*"))
-        .await
-        .map_err(z)?;
-    {
-        let shared = shared.clone();
+    // Plain queries, and requests that command a robot: the same request, on two keys.
+    for key in [keys::generalizer_query("*"), keys::robot_execute("*", "*")] {
+        let requests = session.declare_subscriber(&key).await.map_err(z)?;
+        let shared_puts = shared.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(sample) = requests.recv_async().await {
-                let shared = shared.clone();
+                let shared = shared_puts.clone();
                 tokio::spawn(async move { shared.on_put(sample, false).await });
             }
         }));
-    }
-
-    let queryable = session
-        .declare_queryable(keys::generalizer_query("*"))
-        .await
-        .map_err(z)?;
-    {
-        let shared = shared.clone();
+        let queryable = session.declare_queryable(&key).await.map_err(z)?;
+        let shared_gets = shared.clone();
         tasks.push(tokio::spawn(async move {
             while let Ok(query) = queryable.recv_async().await {
-                let shared = shared.clone();
-                tokio::spawn(async move {
-                    let key = query.key_expr().as_str().to_string();
-                    let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
-                    let encoding = query.encoding().cloned().unwrap_or_default();
-                    let (format, decoded) = payload::decode_within::<v1::GeneralizeRequest>(
-                        &encoding,
-                        query.payload(),
-                        &shared.limits,
-                        Payload::Query,
-                    );
-                    let route = match &decoded {
-                        Ok(r) if !r.request_id.is_empty() => route_key(&task, &r.request_id),
-                        _ => payload_route_key(
-                            &key,
-                            &query.payload().map(|p| p.to_bytes()).unwrap_or_default(),
-                        ),
-                    };
-                    if !shared.replicas.wins(&route) {
-                        // Another replica answers; dropping the query finalizes our part.
-                        return;
-                    }
-                    let reply = match decoded {
-                        Err(e) => failure(String::new(), e),
-                        Ok(request) => {
-                            let robot = request.robot.clone();
-                            let reply = shared.answer(&task, request, false).await;
-                            if let Some(v1::generalize_reply::Result::Policy(policy)) =
-                                &reply.result
-                                && !robot.is_empty()
-                            {
-                                shared
-                                    .publish(&keys::robot_trajectory(&robot), format, policy)
-                                    .await;
-                            }
-                            reply
-                        }
-                    };
-                    if shared.session.is_closed() {
-                        // Stopping: whatever went wrong is ours; the client asks again elsewhere.
-                        return;
-                    }
-                    if let Err(e) = query
-                        .reply(query.key_expr().clone(), encode(format, &reply))
-                        .encoding(payload::encoding(format))
-                        .await
-                    {
-                        warn!(key, error = %e, "reply failed");
-                    }
-                });
+                let shared = shared_gets.clone();
+                tokio::spawn(async move { shared.on_get(query).await });
             }
         }));
     }
@@ -239,6 +185,64 @@ const TAKE_OVER_GRACE: Duration = Duration::from_millis(250);
 /// 20 us for the 45-example reaching library in `cargo bench --bench query_latency`).
 const INLINE_MAX_EXAMPLES: usize = 256;
 
+/// Where a request was sent: the task of its key and, on an execute key, the robot it commands.
+struct Target {
+    task: String,
+    robot: Option<String>,
+}
+
+impl Target {
+    fn of(key: &str) -> Self {
+        match keys::request_key(key) {
+            Some(k) => Self {
+                task: k.task.to_string(),
+                robot: k.robot.map(str::to_string),
+            },
+            // Not a request key (the subscriptions deliver none): no task, so UNKNOWN_TASK.
+            None => Self {
+                task: String::new(),
+                robot: None,
+            },
+        }
+    }
+}
+
+/// The robot a request commands: that of its execute key, which the payload's `robot` may repeat
+/// but not contradict. A plain query may not name a robot: the routers decide who may command
+/// which robot by the key (they do not read payloads), so the robot must be in the key.
+fn commanded_robot<'a>(
+    target: &'a Target,
+    request: &v1::GeneralizeRequest,
+) -> Result<Option<&'a str>, v1::Error> {
+    let invalid = |m: String| error(ErrorCode::InvalidArgument, m, "robot");
+    match target.robot.as_deref() {
+        None if request.robot.is_empty() => Ok(None),
+        None => {
+            let robot = if keys::check_id("robot", &request.robot).is_ok() {
+                request.robot.as_str()
+            } else {
+                "<robot>"
+            };
+            Err(invalid(format!(
+                "a plain query cannot command a robot: send the request for robot {:?} to {}",
+                request.robot,
+                keys::robot_execute(robot, &target.task)
+            )))
+        }
+        Some(robot) => {
+            keys::check_id("robot", robot).map_err(|e| invalid(e.to_string()))?;
+            if !request.robot.is_empty() && request.robot != robot {
+                return Err(invalid(format!(
+                    "the request names robot {:?} but was sent to {}",
+                    request.robot,
+                    keys::robot_execute(robot, &target.task)
+                )));
+            }
+            Ok(Some(robot))
+        }
+    }
+}
+
 fn failure(request_id: String, e: v1::Error) -> v1::GeneralizeReply {
     v1::GeneralizeReply {
         request_id,
@@ -247,11 +251,52 @@ fn failure(request_id: String, e: v1::Error) -> v1::GeneralizeReply {
 }
 
 impl Shared {
-    /// A put request: answered (policy key, and the robot's trajectory key) if this replica wins
-    /// it or `take_over` is set; otherwise remembered until its answer is seen.
+    /// A get request (plain query or execute key): answered in the reply, and the policy also
+    /// published on the commanded robot's trajectory key, if this replica wins it.
+    async fn on_get(&self, query: zenoh::query::Query) {
+        let key = query.key_expr().as_str().to_string();
+        let target = Target::of(&key);
+        let encoding = query.encoding().cloned().unwrap_or_default();
+        let (format, decoded) = payload::decode_within::<v1::GeneralizeRequest>(
+            &encoding,
+            query.payload(),
+            &self.limits,
+            Payload::Query,
+        );
+        let route = match &decoded {
+            Ok(r) if !r.request_id.is_empty() => route_key(&target.task, &r.request_id),
+            _ => payload_route_key(
+                &key,
+                &query.payload().map(|p| p.to_bytes()).unwrap_or_default(),
+            ),
+        };
+        if !self.replicas.wins(&route) {
+            // Another replica answers; dropping the query finalizes our part.
+            return;
+        }
+        let reply = match decoded {
+            Err(e) => failure(String::new(), e),
+            Ok(request) => self.answer(&target, request, false, format).await,
+        };
+        if self.session.is_closed() {
+            // Stopping: whatever went wrong is ours; the client asks again elsewhere.
+            return;
+        }
+        if let Err(e) = query
+            .reply(query.key_expr().clone(), encode(format, &reply))
+            .encoding(payload::encoding(format))
+            .await
+        {
+            warn!(key, error = %e, "reply failed");
+        }
+    }
+
+    /// A put request (plain query or execute key): answered (policy key, and the commanded
+    /// robot's trajectory key) if this replica wins it or `take_over` is set; otherwise
+    /// remembered until its answer is seen.
     async fn on_put(&self, sample: Sample, take_over: bool) {
         let key = sample.key_expr().as_str().to_string();
-        let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
+        let target = Target::of(&key);
         let (format, decoded) = payload::decode_within::<v1::GeneralizeRequest>(
             sample.encoding(),
             Some(sample.payload()),
@@ -261,7 +306,7 @@ impl Shared {
         let id_ok =
             matches!(&decoded, Ok(r) if keys::check_id("request_id", &r.request_id).is_ok());
         let route = match &decoded {
-            Ok(r) if id_ok => route_key(&task, &r.request_id),
+            Ok(r) if id_ok => route_key(&target.task, &r.request_id),
             _ => payload_route_key(&key, &sample.payload().to_bytes()),
         };
         if !take_over {
@@ -274,11 +319,11 @@ impl Shared {
                 return;
             }
         }
-        let (request_id, robot, reply) = match decoded {
-            Err(e) => (String::new(), String::new(), failure(String::new(), e)),
+        let (request_id, reply) = match decoded {
+            Err(e) => (String::new(), failure(String::new(), e)),
             Ok(request) => {
-                let (id, robot) = (request.request_id.clone(), request.robot.clone());
-                (id, robot, self.answer(&task, request, true).await)
+                let id = request.request_id.clone();
+                (id, self.answer(&target, request, true, format).await)
             }
         };
         // An unusable request id cannot name a policy key: answer on a fixed one.
@@ -287,14 +332,8 @@ impl Shared {
         } else {
             "invalid-request-id"
         };
-        self.publish(&keys::policy(&task, id_chunk), format, &reply)
+        self.publish(&keys::policy(&target.task, id_chunk), format, &reply)
             .await;
-        if let Some(v1::generalize_reply::Result::Policy(policy)) = &reply.result
-            && !robot.is_empty()
-        {
-            self.publish(&keys::robot_trajectory(&robot), format, policy)
-                .await;
-        }
     }
 
     /// `dead` left: answer the put requests it had not answered that now fall to this replica.
@@ -331,29 +370,39 @@ impl Shared {
         }
     }
 
-    /// Answers one request. `needs_id`: put requests must carry a usable request id.
+    /// Answers one request; a policy for a commanded robot is published on its trajectory key
+    /// (in `format`, the request's) before the answer goes out. `needs_id`: put requests must
+    /// carry a usable request id.
     async fn answer(
         &self,
-        task: &str,
+        target: &Target,
         request: v1::GeneralizeRequest,
         needs_id: bool,
+        format: Format,
     ) -> v1::GeneralizeReply {
         let id = request.request_id.clone();
-        match self.try_answer(task, request, needs_id).await {
-            Ok(policy) => v1::GeneralizeReply {
-                request_id: id,
-                result: Some(v1::generalize_reply::Result::Policy(policy)),
-            },
+        match self.try_answer(target, request, needs_id).await {
+            Ok(policy) => {
+                if !policy.robot.is_empty() {
+                    self.publish(&keys::robot_trajectory(&policy.robot), format, &policy)
+                        .await;
+                }
+                v1::GeneralizeReply {
+                    request_id: id,
+                    result: Some(v1::generalize_reply::Result::Policy(policy)),
+                }
+            }
             Err(e) => failure(id, e),
         }
     }
 
     async fn try_answer(
         &self,
-        task: &str,
+        target: &Target,
         request: v1::GeneralizeRequest,
         needs_id: bool,
     ) -> Result<v1::Policy, v1::Error> {
+        let task = target.task.as_str();
         let invalid = |m: String, f: &str| error(ErrorCode::InvalidArgument, m, f);
         self.limits.check_request(&request)?;
         if !request.task.is_empty() && request.task != task {
@@ -369,9 +418,7 @@ impl Shared {
             keys::check_id("request_id", &request.request_id)
                 .map_err(|e| invalid(e.to_string(), "request_id"))?;
         }
-        if !request.robot.is_empty() {
-            keys::check_id("robot", &request.robot).map_err(|e| invalid(e.to_string(), "robot"))?;
-        }
+        let robot = commanded_robot(target, &request)?.unwrap_or_default().to_string();
         let options = convert::query_options(request.options.as_ref())?;
         let model = self.cache.get(&self.client, task).await?;
         let include_goal_model = !request.options.as_ref().is_some_and(|o| o.omit_goal_model);
@@ -387,7 +434,7 @@ impl Shared {
                 PolicyContext {
                     task: &task,
                     request_id: &request.request_id,
-                    robot: &request.robot,
+                    robot: &robot,
                     query: &request.query,
                     library_version: model.version,
                     example_ids: &model.ids,

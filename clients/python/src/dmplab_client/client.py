@@ -61,14 +61,21 @@ def _checked_ids(task: str, request_id: Optional[str]) -> str:
     return keys.check_id("request_id", request_id or new_request_id())
 
 
-def _generalize_request(task, query, request_id, robot, options) -> m.GeneralizeRequest:
+def _generalize_request(task, query, request_id, options) -> m.GeneralizeRequest:
     return m.GeneralizeRequest(
         task=task,
         query=[float(v) for v in query],
         request_id=request_id or "",
-        robot=robot or "",
         options=options,
     )
+
+
+def _request_key(task: str, robot: Optional[str]) -> str:
+    """Where a request goes: the robot's execute key when it commands a robot (the robot in the
+    key, not in the payload: a plain query naming a robot is refused), else the query key."""
+    if robot:
+        return keys.robot_execute(keys.check_id("robot", robot), task)
+    return keys.generalizer_query(task)
 
 
 class Subscription:
@@ -310,17 +317,19 @@ class Client:
         options: Optional[m.QueryOptions] = None, variant: Optional[str] = None, bandwidth: float = 0.0,
         skip_variance: bool = False, omit_goal_model: bool = False, timeout: Optional[float] = None,
     ) -> m.Policy:
-        """Asks the generalizer for the DMP of ``query`` by get. With ``robot`` the policy is
-        also published on ``dmplab/robots/<robot>/trajectory`` (the robot executes it). The
-        request id defaults to :func:`new_request_id` (robots report under it).
+        """Asks the generalizer for the DMP of ``query`` by get. With ``robot`` the request goes
+        to ``dmplab/robots/<robot>/execute/<task>`` and the policy is also published on
+        ``dmplab/robots/<robot>/trajectory`` (the robot executes it; the routers let only roles
+        allowed to command that robot through, e.g. ``operator``). The request id defaults to
+        :func:`new_request_id` (robots report under it).
 
         Raises :class:`DmplabError` with the service's error (``UNKNOWN_TASK``,
         ``INVALID_ARGUMENT``, ``OUTSIDE_SUPPORT``, ...).
         """
         keys.check_id("task", task)
         opts = _options(options, variant, bandwidth, skip_variance, omit_goal_model)
-        req = _generalize_request(task, query, request_id or new_request_id(), robot, opts)
-        reply = self.request(keys.generalizer_query(task), req, m.GeneralizeReply, timeout=timeout)
+        req = _generalize_request(task, query, request_id or new_request_id(), opts)
+        reply = self.request(_request_key(task, robot), req, m.GeneralizeReply, timeout=timeout)
         return self._result(reply, "policy")
 
     def publish_request(
@@ -332,11 +341,12 @@ class Client:
         robot: Optional[str] = None,
         options: Optional[m.QueryOptions] = None,
     ) -> str:
-        """Puts a ``GeneralizeRequest`` on the query key (fire and forget); every generalizer
-        answers on ``dmplab/policies/<task>/<request_id>``. Returns the request id."""
+        """Puts a ``GeneralizeRequest`` on the query key, or with ``robot`` on the robot's
+        execute key (fire and forget); the generalizer answers on
+        ``dmplab/policies/<task>/<request_id>``. Returns the request id."""
         rid = _checked_ids(task, request_id)
-        req = _generalize_request(task, query, rid, robot, options)
-        self.session.put(keys.generalizer_query(task), wire.to_json(req), encoding=zenoh.Encoding.APPLICATION_JSON)
+        req = _generalize_request(task, query, rid, options)
+        self.session.put(_request_key(task, robot), wire.to_json(req), encoding=zenoh.Encoding.APPLICATION_JSON)
         return rid
 
     def subscribe_policies(self, task: str, request_id: str = "*", callback=None) -> Subscription:

@@ -94,5 +94,12 @@ robot_report = _robot_key("report")
 robot_target = _robot_key("target")
 
 
+def robot_execute(robot: str, task: str) -> str:
+    """``dmplab/robots/<robot>/execute/<task>``: a request that commands the robot (get or put,
+    the same ``GeneralizeRequest`` as a query); the policy also goes to its trajectory key. The
+    robot is in the key so that the routers' access control decides who may command it."""
+    return f"{ROOT}/robots/{robot}/execute/{task}"
+
+
 def alive(service: str = "*", instance: str = "*") -> str:
     return f"{ROOT}/alive/{service}/{instance}"

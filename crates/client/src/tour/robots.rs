@@ -1,5 +1,5 @@
-//! The robot tour: queries between the training examples of every robot task, sent with the
-//! robot named in the request, executed by the agents (ids `arm`, `hoap`, `humanoid`), and their
+//! The robot tour: queries between the training examples of every robot task, sent to the
+//! robot's execute key (`dmplab/robots/<robot>/execute/<task>`), executed by the agents (ids `arm`, `hoap`, `humanoid`), and their
 //! execution reports collected.
 
 use super::generalize;
@@ -80,7 +80,7 @@ fn status_name(r: &v1::ExecutionReport) -> String {
         .unwrap_or_else(|_| "?".into())
 }
 
-/// Sends one request naming `robot` and waits for its execution report.
+/// Sends one request to `robot`'s execute key and waits for its execution report.
 async fn execute(
     client: &Client,
     reports: &ReportCollector,

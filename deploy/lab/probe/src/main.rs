@@ -18,8 +18,18 @@
 //!   got a policy; exit 0 only if every one got a policy (a decodable `GeneralizeReply` holding
 //!   a policy for that task and request, with weights for every DOF) and no answer was an error
 //!   or undecodable: an error reply is an answer, but not an answered request.
+//! - `dmplab-lab-probe act ACTOR OBSERVER VERB KEY PAYLOAD ID SECONDS WATCH...`: one cell of the
+//!   lab's role x action table. An OBSERVER session (one that may see everything: the lab uses
+//!   a router login) subscribes to each WATCH key; then the ACTOR session sends PAYLOAD (JSON)
+//!   by VERB (`get` or `put`) on KEY. Once the get's replies have ended (a get times out after
+//!   SECONDS) and each WATCH has seen a sample containing ID, or SECONDS have passed, it prints
+//!   `reply=R seen=N1,N2,...`: R is `policy`, `ack`, `error:<code>` (a decoded reply of
+//!   each kind), `none` (the replies ended without one: a query the router refused ends so,
+//!   its ingress interceptor sends the final response at once), `timeout` (Zenoh's timeout
+//!   reply), `other` (any other error reply) or `-` for a put; N the samples each WATCH key
+//!   got that contain ID (a request id, a task name).
 //!
-//! Other failures to open a session exit 3 or 4 as for `open`.
+//! Other failures to open a session exit 3 or 4 as for `open` (for `act`: of the ACTOR's).
 use dmplab_proto::codec::{Format, decode};
 use dmplab_proto::v1;
 use std::collections::HashSet;
@@ -31,7 +41,8 @@ fn usage() -> ! {
     eprintln!(
         "usage: dmplab-lab-probe open CONFIG | put CONFIG KEY PAYLOAD | sub CONFIG KEY SECONDS | \
          get CONFIG SELECTOR SECONDS | alive CONFIG KEY COUNT SECONDS | \
-         policies CONFIG TASK PREFIX COUNT SECONDS"
+         policies CONFIG TASK PREFIX COUNT SECONDS | \
+         act ACTOR OBSERVER get|put KEY PAYLOAD ID SECONDS WATCH..."
     );
     std::process::exit(2)
 }
@@ -53,10 +64,14 @@ async fn main() {
         Some("put" | "sub" | "get") => 4,
         Some("alive") => 5,
         Some("policies") => 6,
+        Some("act") => args.len().max(8),
         _ => usage(),
     };
     if args.len() != arity {
         usage();
+    }
+    if args[0] == "act" {
+        std::process::exit(act(&args[1..]).await);
     }
     let config = zenoh::Config::from_file(&args[1])
         .unwrap_or_else(|e| fail(format!("config {}: {e}", args[1]), 2));
@@ -111,6 +126,113 @@ fn refused(endpoints: &[String], error: &str) -> ! {
             4,
         ),
     }
+}
+
+/// Opens a session with the config at `path`; exits 3 or 4 as `open` does when it cannot.
+async fn session_of(path: &str) -> zenoh::Session {
+    let config =
+        zenoh::Config::from_file(path).unwrap_or_else(|e| fail(format!("config {path}: {e}"), 2));
+    let endpoints = connect_addresses(&config);
+    match zenoh::open(config).await {
+        Ok(session) => session,
+        Err(e) => refused(&endpoints, &e.to_string()),
+    }
+}
+
+/// `act`: see the module documentation. `args`: ACTOR OBSERVER VERB KEY PAYLOAD ID SECONDS
+/// WATCH...
+async fn act(args: &[String]) -> i32 {
+    let [actor, observer, verb, key, payload, id, within] = &args[..7] else {
+        usage()
+    };
+    let within = seconds(within);
+    let observer = session_of(observer).await;
+    let mut watches = Vec::new();
+    for watch in &args[7..] {
+        let subscriber = observer
+            .declare_subscriber(watch.as_str())
+            .await
+            .unwrap_or_else(|e| fail(format!("subscribe {watch}: {e}"), 1));
+        watches.push(subscriber);
+    }
+    let actor = session_of(actor).await;
+    // The observer's subscriptions reach every router before the action.
+    sleep(Duration::from_millis(500)).await;
+    let deadline = Instant::now() + within;
+    let json = zenoh::bytes::Encoding::APPLICATION_JSON;
+    let reply = match verb.as_str() {
+        "get" => {
+            let replies = actor
+                .get(key.as_str())
+                .payload(payload.clone())
+                .encoding(json)
+                .timeout(within)
+                .await
+                .unwrap_or_else(|e| fail(format!("get {key}: {e}"), 1));
+            let mut class = "none".to_string();
+            while let Ok(reply) = replies.recv_async().await {
+                class = match reply.result() {
+                    Ok(sample) => reply_class(&sample.payload().to_bytes()),
+                    Err(e) if e.payload().to_bytes().as_ref() == b"Timeout" => "timeout".into(),
+                    Err(_) => "other".into(),
+                };
+            }
+            class
+        }
+        "put" => {
+            if let Err(e) = actor.put(key.as_str(), payload.clone()).encoding(json).await {
+                fail(format!("put {key}: {e}"), 1);
+            }
+            "-".to_string()
+        }
+        _ => usage(),
+    };
+    let mut seen = vec![0usize; watches.len()];
+    loop {
+        for (n, watch) in seen.iter_mut().zip(&watches) {
+            while let Ok(Some(sample)) = watch.try_recv() {
+                let bytes = sample.payload().to_bytes();
+                *n += usize::from(contains(&bytes, id.as_bytes()));
+            }
+        }
+        if seen.iter().all(|&n| n > 0) || Instant::now() >= deadline {
+            break;
+        }
+        sleep(Duration::from_millis(50)).await;
+    }
+    let seen: Vec<String> = seen.iter().map(usize::to_string).collect();
+    println!("reply={reply} seen={}", seen.join(","));
+    let _ = actor.close().await;
+    let _ = observer.close().await;
+    0
+}
+
+/// `policy`, `ack` or `error:<code>` for a generalizer's or library's JSON reply, else `other`.
+fn reply_class(bytes: &[u8]) -> String {
+    let error = |e: &v1::Error| {
+        let code = v1::ErrorCode::try_from(e.code).map_or("?", |c| c.as_str_name());
+        format!("error:{code}")
+    };
+    if let Ok(reply) = decode::<v1::GeneralizeReply>(Format::Json, bytes) {
+        return match &reply.result {
+            Some(v1::generalize_reply::Result::Policy(_)) => "policy".into(),
+            Some(v1::generalize_reply::Result::Error(e)) => error(e),
+            None => "other".into(),
+        };
+    }
+    match decode::<v1::StoreReply>(Format::Json, bytes) {
+        Ok(v1::StoreReply {
+            result: Some(v1::store_reply::Result::Ack(_)),
+        }) => "ack".into(),
+        Ok(v1::StoreReply {
+            result: Some(v1::store_reply::Result::Error(e)),
+        }) => error(&e),
+        _ => "other".into(),
+    }
+}
+
+fn contains(haystack: &[u8], needle: &[u8]) -> bool {
+    needle.is_empty() || haystack.windows(needle.len()).any(|w| w == needle)
 }
 
 /// `policies`: see the module documentation.
