@@ -16,8 +16,8 @@ use dmplab_proto::keys;
 use dmplab_proto::v1::{self, ErrorCode};
 use std::time::Duration;
 use zenoh::Session;
-use zenoh::pubsub::Subscriber;
 use zenoh::handlers::FifoChannelHandler;
+use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 
 mod common;
@@ -67,30 +67,34 @@ impl Lab {
             .declare_publisher(key.to_string())
             .await
             .unwrap();
-        for _ in 0..400 {
-            if publisher.matching_status().await.unwrap().matching() {
-                return subscriber;
-            }
-            tokio::time::sleep(Duration::from_millis(10)).await;
-        }
-        panic!("the generalizer never saw the subscriber of {key}");
+        wait_matching(&publisher, "the generalizer never saw the subscriber").await;
+        subscriber
     }
 
     /// A put of `request` on `key`, once the generalizer's subscriber of `key` is known here.
     async fn put(&self, key: &str, request: &v1::GeneralizeRequest) {
-        let publisher = self.client.declare_publisher(key.to_string()).await.unwrap();
-        for _ in 0..400 {
-            if publisher.matching_status().await.unwrap().matching() {
-                publisher
-                    .put(encode(Format::Protobuf, request))
-                    .await
-                    .unwrap();
-                return;
-            }
-            tokio::time::sleep(Duration::from_millis(10)).await;
-        }
-        panic!("no generalizer subscribes to {key}");
+        let publisher = self
+            .client
+            .declare_publisher(key.to_string())
+            .await
+            .unwrap();
+        wait_matching(&publisher, "no generalizer subscribes").await;
+        publisher
+            .put(encode(Format::Protobuf, request))
+            .await
+            .unwrap();
     }
+}
+
+/// Waits (4 s at most) until a subscriber matches `publisher`; panics with `otherwise`.
+async fn wait_matching(publisher: &zenoh::pubsub::Publisher<'_>, otherwise: &str) {
+    for _ in 0..400 {
+        if publisher.matching_status().await.unwrap().matching() {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    panic!("{otherwise}: {}", publisher.key_expr());
 }
 
 /// The next sample of `subscriber` (10 s at most), decoded.
@@ -200,7 +204,10 @@ async fn an_execute_request_whose_payload_names_another_robot_is_refused() {
         .await
         .unwrap();
     let first: v1::Policy = next(&arm).await;
-    assert_eq!((first.request_id.as_str(), first.robot.as_str()), ("same", "arm"));
+    assert_eq!(
+        (first.request_id.as_str(), first.robot.as_str()),
+        ("same", "arm")
+    );
     let first: v1::Policy = next(&hoap).await;
     assert_eq!(
         (first.request_id.as_str(), first.robot.as_str()),

@@ -285,7 +285,10 @@ async fn no_request_is_lost_when_a_replica_dies_mid_stream() {
         .unwrap();
     for (k, id) in victims_share("dies-x").into_iter().enumerate() {
         executes
-            .put(encode(Format::Protobuf, &request("reach2", &query(k + 3), &id)))
+            .put(encode(
+                Format::Protobuf,
+                &request("reach2", &query(k + 3), &id),
+            ))
             .await
             .unwrap();
         put_ids.push(id);

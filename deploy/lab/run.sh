@@ -16,7 +16,8 @@
 # through the routers; a client without credentials (or with a wrong password) is refused when
 # it opens its session, while the right credentials open one; only router-to-router links get
 # the routers' rights; a robot's attempts to write to the library are refused, and robots
-# cannot read another robot's trajectory or publish its feedback; killing one generalizer
+# cannot read another robot's trajectory or publish its feedback; the role x action table (who
+# may query, command which robot, store: every cell asserted, see section 3b); killing one generalizer
 # replica during a stream of 200 queries leaves none unanswered (by get with the Rust client's
 # retries, and by put with the replicas' take-over, every answer a policy); killing and
 # restarting the library loses no acknowledged demonstration. It prints what each host holds,
@@ -561,6 +562,7 @@ run_cell() {
 }
 say "the role x action table: each role's session tries each action (the rows run in parallel)"
 mkdir -p "$work/acl"
+rows=()
 for role in "${table_roles[@]}"; do
   (
     read -r -a words <<<"${designed[$role]}"
@@ -568,8 +570,9 @@ for role in "${table_roles[@]}"; do
       echo "${actions[$k]} ${words[$k]} $(run_cell "$role" "${actions[$k]}" "${words[$k]}")"
     done >"$work/acl/$role"
   ) &
+  rows+=($!)
 done
-wait
+wait "${rows[@]}"
 printf '  %-15s' role
 for a in "${actions[@]}"; do printf ' | %-18s' "${action_title[$a]}"; done
 echo

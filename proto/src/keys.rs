@@ -162,7 +162,10 @@ mod tests {
 
     #[test]
     fn request_keys_name_the_task_and_for_a_command_the_robot() {
-        assert_eq!(robot_execute("hoap", "reach"), "dmplab/robots/hoap/execute/reach");
+        assert_eq!(
+            robot_execute("hoap", "reach"),
+            "dmplab/robots/hoap/execute/reach"
+        );
         assert_eq!(
             request_key(&robot_execute("hoap", "reach")),
             Some(RequestKey {

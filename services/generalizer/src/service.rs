@@ -418,7 +418,9 @@ impl Shared {
             keys::check_id("request_id", &request.request_id)
                 .map_err(|e| invalid(e.to_string(), "request_id"))?;
         }
-        let robot = commanded_robot(target, &request)?.unwrap_or_default().to_string();
+        let robot = commanded_robot(target, &request)?
+            .unwrap_or_default()
+            .to_string();
         let options = convert::query_options(request.options.as_ref())?;
         let model = self.cache.get(&self.client, task).await?;
         let include_goal_model = !request.options.as_ref().is_some_and(|o| o.omit_goal_model);

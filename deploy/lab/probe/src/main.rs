@@ -180,7 +180,11 @@ async fn act(args: &[String]) -> i32 {
             class
         }
         "put" => {
-            if let Err(e) = actor.put(key.as_str(), payload.clone()).encoding(json).await {
+            if let Err(e) = actor
+                .put(key.as_str(), payload.clone())
+                .encoding(json)
+                .await
+            {
                 fail(format!("put {key}: {e}"), 1);
             }
             "-".to_string()
