@@ -81,6 +81,11 @@ pub fn generalizer_query(task: &str) -> String {
     format!("{ROOT}/generalizer/{task}/query")
 }
 
+/// Get (empty payload): `ModelInfoReply`, how the generalizer built the task's model.
+pub fn generalizer_model(task: &str) -> String {
+    format!("{ROOT}/generalizer/{task}/model")
+}
+
 pub fn policy(task: &str, request_id: &str) -> String {
     format!("{ROOT}/policies/{task}/{request_id}")
 }

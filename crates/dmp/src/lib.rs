@@ -66,6 +66,7 @@ pub use generalize::bandwidth::{
     geometric_candidates, leave_one_out_curve, validation_curve,
 };
 pub use generalize::evaluate::{TrajectoryError, trajectory_error};
+pub use generalize::evidence::{Outside, QueryGeometry, effective_examples, kernel_mass};
 pub use generalize::hull::QueryHull;
 pub use generalize::library::{
     Example, Generalized, LibraryConfig, LibraryKind, PeriodicTiming, QueryOptions,

@@ -50,6 +50,28 @@ impl QueryHull {
             }
         }
     }
+
+    /// Euclidean distance from `q` to the hull (0 inside, and within the tolerance of
+    /// [`QueryHull::contains`] on the border): how far a query extrapolates.
+    pub fn distance(&self, q: &[f64]) -> f64 {
+        if self.contains(q) {
+            return 0.0;
+        }
+        match self {
+            QueryHull::Interval { lo, hi } => (lo - q[0]).max(q[0] - hi).max(0.0),
+            QueryHull::Polygon(v) => {
+                let q = [q[0], q[1]];
+                match v.len() {
+                    0 => f64::INFINITY,
+                    1 => (v[0][0] - q[0]).hypot(v[0][1] - q[1]),
+                    n => (0..n)
+                        .map(|i| segment_distance(v[i], v[(i + 1) % n], q))
+                        .fold(f64::INFINITY, f64::min),
+                }
+            }
+            QueryHull::Points(points) => hull_distance(points, q),
+        }
+    }
 }
 
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -294,6 +316,32 @@ mod tests {
         assert!(h.contains(&[0.6, 0.1])); // an edge
         assert!(!h.contains(&[0.61, 0.0]));
         assert!(!h.contains(&[0.3, 0.31]));
+    }
+
+    /// The distance is 0 inside and on the border, and the Euclidean distance to the nearest
+    /// face, edge or vertex outside, in 1-D, 2-D and 3-D.
+    #[test]
+    fn distance_to_the_hull_is_zero_inside_and_euclidean_outside() {
+        let interval = QueryHull::new(&[vec![0.1], vec![0.5]]);
+        assert_eq!(interval.distance(&[0.3]), 0.0);
+        assert!((interval.distance(&[0.8]) - 0.3).abs() < 1e-12);
+        assert!((interval.distance(&[-0.1]) - 0.2).abs() < 1e-12);
+        let square = QueryHull::new(&[
+            vec![0.0, 0.0],
+            vec![1.0, 0.0],
+            vec![0.0, 1.0],
+            vec![1.0, 1.0],
+            vec![0.5, 0.5],
+        ]);
+        assert_eq!(square.distance(&[0.5, 1.0]), 0.0);
+        assert!((square.distance(&[0.5, 1.5]) - 0.5).abs() < 1e-12); // an edge
+        assert!((square.distance(&[2.0, 2.0]) - 2f64.sqrt()).abs() < 1e-12); // a vertex
+        let cube: Vec<Vec<f64>> = (0..8)
+            .map(|k| vec![(k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64])
+            .collect();
+        let cube = QueryHull::new(&cube);
+        assert_eq!(cube.distance(&[0.5, 0.5, 0.5]), 0.0);
+        assert!((cube.distance(&[0.5, 0.5, 1.25]) - 0.25).abs() < 1e-9); // a face
     }
 
     #[test]

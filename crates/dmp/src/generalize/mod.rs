@@ -10,9 +10,12 @@
 //! * [`evaluate`]: the reproduction errors of eqs (18)-(19) of a policy against a reference
 //!   trajectory;
 //! * [`hull`]: whether a query lies inside the convex hull of the example queries (interpolation)
-//!   or outside (extrapolation), reported with every answer.
+//!   or outside (extrapolation), reported with every answer;
+//! * [`evidence`]: how much the examples back an answer: kernel mass and effective number of
+//!   examples behind w, and how far a query lies outside the examples in eq (15) spacing units.
 
 pub mod bandwidth;
 pub mod evaluate;
+pub mod evidence;
 pub mod hull;
 pub mod library;
