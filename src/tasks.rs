@@ -35,6 +35,9 @@ pub struct TasksArgs {
     /// Print the proto3 JSON of the task list.
     #[arg(long)]
     pub json: bool,
+    /// Also print each task's GPR hyperparameters and leave-one-out bandwidth curve.
+    #[arg(long)]
+    pub models: bool,
 }
 
 /// `dmplab seed`: store the seed libraries the library lacks (what `dmplab up` does on first
@@ -122,21 +125,79 @@ pub async fn tasks(args: TasksArgs) -> Result<()> {
         return Ok(());
     }
     println!(
-        "{:<20} {:>8} {:>9} {:>5} {:>6} {:>8}",
-        "task", "kind", "examples", "dofs", "query", "version"
+        "{:<20} {:>8} {:>9} {:>5} {:>6} {:>8} {:>7} {:<13} {:<7}",
+        "task", "kind", "examples", "dofs", "query", "version", "c", "chosen by", "noise"
     );
+    let mut infos = Vec::new();
     for t in list.tasks {
         let kind = match v1::MovementKind::try_from(t.kind) {
             Ok(v1::MovementKind::Periodic) => "periodic",
             Ok(v1::MovementKind::Discrete) => "discrete",
             _ => "?",
         };
+        // The generalizer's model of the task (built now if no replica has it yet).
+        let info = client.model_info(&t.task).await;
+        let (c, method, noise) = match &info {
+            Ok(i) => (
+                format!("{:.3}", i.bandwidth),
+                match v1::BandwidthMethod::try_from(i.bandwidth_method) {
+                    Ok(v1::BandwidthMethod::LeaveOneOut) => "leave-one-out",
+                    _ => "config",
+                },
+                match v1::NoiseModel::try_from(i.noise) {
+                    Ok(v1::NoiseModel::Exact) => "exact",
+                    _ => "fitted",
+                },
+            ),
+            Err(_) => ("-".into(), "-", "-"),
+        };
         println!(
-            "{:<20} {:>8} {:>9} {:>5} {:>6} {:>8}",
-            t.task, kind, t.examples, t.dofs, t.query_dim, t.version
+            "{:<20} {:>8} {:>9} {:>5} {:>6} {:>8} {:>7} {:<13} {:<7}",
+            t.task, kind, t.examples, t.dofs, t.query_dim, t.version, c, method, noise
         );
+        match info {
+            Ok(i) => infos.push(i),
+            Err(e) => eprintln!("  {}: no model: {}", t.task, e.message),
+        }
+    }
+    if args.models {
+        for i in &infos {
+            print_model(i);
+        }
     }
     Ok(())
+}
+
+/// The hyperparameters and the bandwidth curve of one task model.
+fn print_model(i: &v1::ModelInfo) {
+    println!(
+        "\n{} (version {}, {} examples at {} distinct queries, built in {:.0} ms)",
+        i.task, i.version, i.examples, i.distinct_queries, i.build_time_ms
+    );
+    for h in &i.hyperparameters {
+        let lengths: Vec<String> = h.length_scales.iter().map(|l| format!("{l:.4}")).collect();
+        println!(
+            "  {:<16} signal sd {:.4e}  noise sd {:.3e}  length scales [{}]",
+            h.output,
+            h.signal_sd,
+            h.noise_sd,
+            lengths.join(", ")
+        );
+    }
+    if !i.bandwidth_curve.is_empty() {
+        let curve: Vec<String> = i
+            .bandwidth_curve
+            .iter()
+            .map(|p| {
+                if p.unanswered > 0 {
+                    format!("{:.2}:-", p.c)
+                } else {
+                    format!("{:.2}:{:.2e}", p.c, p.error)
+                }
+            })
+            .collect();
+        println!("  leave-one-out error by c: {}", curve.join(" "));
+    }
 }
 
 pub async fn seed(args: SeedArgs) -> Result<()> {

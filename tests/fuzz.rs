@@ -563,6 +563,7 @@ fn seeds(policy: v1::Policy, target: Vec<f64>) -> Seeds {
         bandwidth: 2.0,
         skip_variance: false,
         omit_goal_model: false,
+        ..Default::default()
     });
     Seeds {
         batches: vec![reaching_batch(TASK, &examples[..20]), with_config],

@@ -60,8 +60,15 @@ async fn end_to_end_policy_equals_in_process_generalization() {
         .unwrap();
     assert_eq!(ack.ids.len(), 45);
 
-    // The same data generalized in process.
-    let local = TaskLibrary::new(examples.clone(), dmp::LibraryConfig::discrete(30)).unwrap();
+    // The same data generalized in process, under the configuration the task was stored with
+    // (the reaching seed's: exact GPR noise, c chosen by leave-one-out).
+    let stored = convert::resolve_config(
+        reaching_batch("reach", &examples).config.as_ref(),
+        v1::MovementKind::Discrete,
+    )
+    .unwrap();
+    let local =
+        TaskLibrary::new(examples.clone(), convert::library_config(&stored).unwrap()).unwrap();
     let q = [0.37, -0.13];
     let expected = local.generalize(&q, &QueryOptions::default()).unwrap();
     let Policy::Discrete(expected) = expected.policy else {

@@ -120,6 +120,7 @@ mod tests {
                 bandwidth: 2.0,
                 skip_variance: false,
                 omit_goal_model: true,
+                ..Default::default()
             }),
         }
     }

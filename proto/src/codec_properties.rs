@@ -62,6 +62,11 @@ fn config_message() -> v1::TaskConfig {
         dof_names: vec!["a".into()],
         extra_names: vec!["release".into()],
         query_description: "height (m)".into(),
+        noise: v1::NoiseModel::Exact as i32,
+        repeated_queries: v1::RepeatedQueries::Reject as i32,
+        extrapolation: v1::ExtrapolationPolicy::Reject as i32,
+        extrapolation_margin: 0.5,
+        kinematics: "cbi-arm".into(),
     }
 }
 
@@ -72,6 +77,8 @@ fn error() -> v1::Error {
         field: "query".into(),
         nearest_distance: 1.5,
         nearest_example: "d001".into(),
+        hull_distance: 0.7,
+        margin: 0.5,
     }
 }
 
@@ -105,6 +112,19 @@ fn policy() -> v1::Policy {
             timing_variance: 1e-5,
             inside_hull: true,
             variant: v1::Variant::LocalLinear as i32,
+            uncertainty: Some(v1::Uncertainty {
+                goal_sd: vec![1e-2],
+                kernel_mass: 0.9,
+                effective_examples: 1.0,
+                ..Default::default()
+            }),
+            extrapolation: Some(v1::Extrapolation {
+                policy: v1::ExtrapolationPolicy::Warn as i32,
+                hull_distance: 0.6,
+                beyond_margin: true,
+                warning: "outside".into(),
+                ..Default::default()
+            }),
             ..Default::default()
         }),
         goal_model: Some(v1::GoalModel {
@@ -132,6 +152,7 @@ fn request() -> v1::GeneralizeRequest {
             bandwidth: 2.0,
             skip_variance: true,
             omit_goal_model: false,
+            kinematics: "hoap-reach".into(),
         }),
     }
 }

@@ -50,7 +50,16 @@ def test_parser_sees_the_whole_file(proto):
     assert len(messages) >= 26 and "Policy" in messages and "GeneralizeReply" in messages
     assert messages["GeneralizeReply"]["policy"] == (2, "Policy", False)
     assert messages["Demonstration"]["metadata"] == (13, "map<string,string>", False)
-    assert set(enums) == {"MovementKind", "Variant", "ExecutionStatus", "ErrorCode"}
+    assert set(enums) == {
+        "MovementKind",
+        "NoiseModel",
+        "RepeatedQueries",
+        "ExtrapolationPolicy",
+        "Variant",
+        "BandwidthMethod",
+        "ExecutionStatus",
+        "ErrorCode",
+    }
 
 
 def test_every_message_matches_the_proto(proto):

@@ -201,6 +201,20 @@ impl Client {
         }
     }
 
+    /// How the generalizer built a task's model: the bandwidth c in force and how it was
+    /// chosen (with the leave-one-out curve), the GPR hyperparameters per output. Builds the
+    /// model first if no generalizer has it yet.
+    pub async fn model_info(&self, task: &str) -> Result<v1::ModelInfo, v1::Error> {
+        let reply: v1::ModelInfoReply = self
+            .request_idempotent::<v1::TaskList, _>(&keys::generalizer_model(task), None)
+            .await?;
+        match reply.result {
+            Some(v1::model_info_reply::Result::Info(i)) => Ok(i),
+            Some(v1::model_info_reply::Result::Error(e)) => Err(e),
+            None => Err(error(ErrorCode::Internal, "empty model info reply", "")),
+        }
+    }
+
     /// Asks the generalizer for a policy by `get` (retried with the same request id when no
     /// replica answers, see [`Client::request_idempotent`]).
     pub async fn generalize(

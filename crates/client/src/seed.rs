@@ -93,6 +93,8 @@ pub fn reaching() -> Result<Seed> {
             n_basis: reaching.n_basis as u32,
             query_description: "target x, y (m)".into(),
             dof_names: arm_joints(),
+            // Simulated: goals and durations are exact.
+            noise: v1::NoiseModel::Exact as i32,
             ..Default::default()
         },
         examples: reaching.examples()?,
@@ -111,6 +113,8 @@ pub fn throwing() -> Result<Seed> {
             query_description: "target x, y (m)".into(),
             dof_names: arm_joints(),
             extra_names: vec!["release_time".into()],
+            // Simulated: goals and durations are exact.
+            noise: v1::NoiseModel::Exact as i32,
             ..Default::default()
         },
         examples: throwing.examples(THROWING_SPACING)?,
@@ -129,6 +133,8 @@ pub fn figure8() -> Result<Seed> {
             forgetting: periodic.forgetting,
             query_description: "figure-8 amplitude A (m)".into(),
             dof_names: arm_joints(),
+            // Simulated: goals and durations are exact.
+            noise: v1::NoiseModel::Exact as i32,
             ..Default::default()
         },
         examples: periodic.examples()?,
@@ -143,13 +149,14 @@ fn teaching(e: dmplab_robots::error::Error) -> anyhow::Error {
     anyhow::anyhow!("teaching: {e}")
 }
 
-/// A robot task: bandwidth [`ROBOT_BANDWIDTH`], DOFs named after the robot model's joints.
+/// A robot task: bandwidth [`ROBOT_BANDWIDTH`], DOFs named after the robot model's joints, the
+/// goal's spread in metres through that model (`kinematics`, its name on the wire).
 fn robot_seed(
     task: &'static str,
     description: &'static str,
     query_description: &str,
-    (kind, n_basis): (MovementKind, u32),
-    joints: &dyn Kinematics,
+    (kind, n_basis, noise): (MovementKind, u32, v1::NoiseModel),
+    (joints, kinematics): (&dyn Kinematics, &str),
     extra_names: Vec<String>,
     examples: Vec<Example>,
 ) -> Seed {
@@ -163,11 +170,16 @@ fn robot_seed(
             query_description: query_description.into(),
             dof_names: joint_names(joints),
             extra_names,
+            noise: noise as i32,
+            kinematics: kinematics.into(),
             ..Default::default()
         },
         examples,
     }
 }
+
+/// Kinesthetic teaching in joint space with exactly known queries: exact goals.
+const TAUGHT: v1::NoiseModel = v1::NoiseModel::Exact;
 
 /// HOAP-3 arm: 25 taught reaches (Section III-B).
 pub fn hoap_reach() -> Result<Seed> {
@@ -175,8 +187,8 @@ pub fn hoap_reach() -> Result<Seed> {
         "hoap-reach",
         "HOAP-3 arm: 25 reaches to a 5 x 5 grid in front of the robot (Section III-B); query = target x, y, z (m)",
         "target x, y, z (m, base frame)",
-        (MovementKind::Discrete, 30),
-        &models::Hoap3Reach::new(),
+        (MovementKind::Discrete, 30, TAUGHT),
+        (&models::Hoap3Reach::new(), "hoap-reach"),
         vec![],
         teach::hoap_reaching().map_err(teaching)?,
     ))
@@ -189,8 +201,9 @@ pub fn humanoid_reach() -> Result<Seed> {
         "humanoid-reach",
         "CB-i arm: 25 reaches over the table edge, queries = stereo-vision estimates of the object (Section III-C)",
         "object x, y, z as estimated by the robot's stereo vision (m, base frame)",
-        (MovementKind::Discrete, 30),
-        &models::CbiArm::new(),
+        (MovementKind::Discrete, 30, v1::NoiseModel::Fitted),
+        // The queries are stereo-vision estimates: noisy, so GPR fits the noise.
+        (&models::CbiArm::new(), "cbi-arm"),
         vec![],
         teach::humanoid_reaching(&StereoVision::cbi()).map_err(teaching)?,
     ))
@@ -202,8 +215,8 @@ pub fn humanoid_drum() -> Result<Seed> {
         "humanoid-drum",
         "CB-i arm: drumming at ten cymbal heights (Section III-G); query = cymbal height (m)",
         "cymbal height z (m, base frame)",
-        (MovementKind::Periodic, 25),
-        &models::CbiArm::new(),
+        (MovementKind::Periodic, 25, TAUGHT),
+        (&models::CbiArm::new(), "cbi-arm"),
         vec![],
         teach::humanoid_drumming().map_err(teaching)?,
     ))
@@ -215,8 +228,8 @@ pub fn arm_throw() -> Result<Seed> {
         "arm-throw",
         "PA-10 arm (S2, E1, W1): 20 throws (Section III-E); query = landing x, z (m); extra = release time",
         "landing point x, z in the throwing plane (m, base frame)",
-        (MovementKind::Discrete, 30),
-        &models::ThrowingChain::new(),
+        (MovementKind::Discrete, 30, TAUGHT),
+        (&models::ThrowingChain::new(), "pa10-throw"),
         vec!["release_time".into()],
         teach::arm_throwing().map_err(teaching)?,
     ))

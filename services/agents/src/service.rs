@@ -266,9 +266,11 @@ pub async fn serve_with(
     {
         let shared = shared.clone();
         tasks.push(
-            follow_changes(&session, move |event| shared.models.on_change(&event))
-                .await
-                .map_err(z)?,
+            follow_changes(&session, move |event| {
+                shared.models.on_change(&event, &shared.client)
+            })
+            .await
+            .map_err(z)?,
         );
     }
 

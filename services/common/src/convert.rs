@@ -11,6 +11,8 @@ use dmplab_proto::v1::{self, ErrorCode, MovementKind};
 /// Defaults of a [`v1::TaskConfig`] field left at zero.
 pub const DEFAULT_DISCRETE_BASIS: u32 = 30;
 pub const DEFAULT_PERIODIC_BASIS: u32 = 25;
+/// The paper's c, which tasks stored before the library chose its own bandwidth carry
+/// explicitly; a bandwidth of 0 now means "chosen by leave-one-out" ([`library_config`]).
 pub const DEFAULT_BANDWIDTH: f64 = 2.2;
 pub const DEFAULT_FORGETTING: f64 = 0.999;
 
@@ -59,9 +61,8 @@ pub fn resolve_config(
     if g.alpha_x == 0.0 {
         g.alpha_x = defaults.alpha_x;
     }
-    if c.bandwidth == 0.0 {
-        c.bandwidth = DEFAULT_BANDWIDTH;
-    }
+    // A bandwidth left at 0 stays 0: the library chooses c (leave-one-out) when it is built.
+    crate::generalization::resolve(&mut c)?;
     if k == MovementKind::Periodic {
         if c.forgetting == 0.0 {
             c.forgetting = DEFAULT_FORGETTING;
@@ -100,9 +101,9 @@ pub fn library_config(c: &v1::TaskConfig) -> Result<LibraryConfig, v1::Error> {
             "config.n_basis",
         ));
     }
-    if !(c.bandwidth.is_finite() && c.bandwidth > 0.0) {
+    if !(c.bandwidth.is_finite() && c.bandwidth >= 0.0) {
         return Err(invalid(
-            "the bandwidth c must be positive",
+            "the bandwidth c must be positive (or 0: chosen by the library)",
             "config.bandwidth",
         ));
     }
@@ -143,12 +144,29 @@ pub fn library_config(c: &v1::TaskConfig) -> Result<LibraryConfig, v1::Error> {
             ));
         }
     };
-    Ok(LibraryConfig {
+    use crate::generalization as g;
+    let base = LibraryConfig::discrete(n);
+    let mut config = LibraryConfig {
         gains,
         kind,
-        bandwidth: c.bandwidth,
-        ..LibraryConfig::discrete(n)
-    })
+        // Auto: the library replaces this starting value by the c it chooses (with a single
+        // example, where leave-one-out has nothing to predict from, it stays).
+        bandwidth: if c.bandwidth > 0.0 {
+            c.bandwidth
+        } else {
+            DEFAULT_BANDWIDTH
+        },
+        gp: dmp::GpFitOptions {
+            noise: g::noise_model(c),
+            ..base.gp.clone()
+        },
+        repeated_queries: g::repeated_queries(c),
+        ..base
+    };
+    if c.bandwidth == 0.0 {
+        config = config.with_auto_bandwidth();
+    }
+    Ok(config)
 }
 
 /// Number of DOFs a demonstration describes: its DOF names, else the task's, else positions
@@ -316,6 +334,7 @@ pub fn from_dmp(e: &dmp::Error, prefix: &str, ids: &[String]) -> v1::Error {
             // would carry as null (an undecodable reply): the largest double says the same.
             nearest_distance: crate::finite::finite_for_wire(*nearest_distance),
             nearest_example: name(*nearest_index),
+            ..Default::default()
         },
         E::Empty(_) => error(ErrorCode::InvalidArgument, message, field("")),
         _ => error(ErrorCode::Internal, message, field("")),
@@ -422,6 +441,8 @@ pub fn policy_to_wire(g: &Generalized, ctx: PolicyContext<'_>) -> v1::Policy {
         variant: variant_to_wire(ctx.variant) as i32,
         bandwidth: ctx.bandwidth,
         generalizer: ctx.generalizer.to_string(),
+        uncertainty: Some(crate::generalization::uncertainty(g)),
+        extrapolation: None,
     };
     let mut p = v1::Policy {
         task: ctx.task.to_string(),

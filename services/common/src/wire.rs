@@ -14,7 +14,7 @@ pub fn error(
         message: message.into(),
         field: field.into(),
         nearest_distance: 0.0,
-        nearest_example: String::new(),
+        ..Default::default()
     }
 }
 

@@ -1,13 +1,18 @@
 //! The generalizer service: stateless. It owns no data: it fetches a task's examples from the
-//! library, builds the task model (`dmp::TaskLibrary`, with its GPR fit) and caches it by
-//! (task, library version), dropping it on the library's change event. Restarting it loses
-//! nothing.
+//! library, builds the task model (`dmp::TaskLibrary`, with its GPR fit and, for a task that
+//! leaves the bandwidth unset, the leave-one-out choice of c) and caches it by task, rebuilding
+//! it in the background on the library's change event while queries keep the previous model.
+//! Restarting it loses nothing.
 //!
 //! Requests arrive by put on `dmplab/generalizer/<task>/query` (answered on
 //! `dmplab/policies/<task>/<request-id>`, and on the robot's trajectory key when the request names
 //! a robot) and by get on the same key (answered in the reply). Each request runs in its own
 //! task; model builds and large libraries' queries run on the blocking pool, so a slow build
 //! never delays queries of other tasks and many queries are served in parallel.
+//!
+//! Every answer carries its uncertainty and where the query lies relative to the examples
+//! under the task's extrapolation policy (`dmplab_common::generalization`); a get on
+//! `dmplab/generalizer/<task>/model` tells how the model was built.
 //!
 //! Module map: `model` (task models and their cache, which the robot agents embed too),
 //! `replicas` (which replica answers a request, and taking over from one that died), `service`

@@ -1,27 +1,42 @@
-//! A task's model: its examples validated into a `dmp::TaskLibrary` (sufficient statistics and
-//! GPR fit) plus the wire facts that go with it. Built by the generalizer for every task version
-//! it answers, and by the robot agents, which embed a [`ModelCache`] to re-generalize the shape
-//! weights inside their control loop when the target moves (Section III-C). The cache fetches
-//! a task's snapshot from the library, builds its model once per library version, and drops it
-//! on the library's change event ([`follow_changes`]): the model of a changed task is rebuilt on
-//! its next request, that of a deleted task is freed at once.
+//! A task's model: its examples validated into a `dmp::TaskLibrary` (sufficient statistics,
+//! GPR fit and, for a task without a bandwidth, the leave-one-out choice of c) plus the wire
+//! facts that go with it. Built by the generalizer for every task version it answers, and by
+//! the robot agents, which embed a [`ModelCache`] to re-generalize the shape weights inside
+//! their control loop when the target moves (Section III-C).
+//!
+//! # Rebuilds off the query path
+//! The cache holds per task the newest model built. When the library's change event arrives
+//! ([`follow_changes`], [`ModelCache::on_change`]) or a query finds its model older than the
+//! newest version the cache has heard of, the new model is built in the background (snapshot
+//! fetch, then the build on the blocking pool: leave-one-out bandwidth selection is the
+//! expensive part) while queries keep being answered from the previous model. Only a task with
+//! no model yet makes its queries wait, for the first build (or its typed error). At most one
+//! build per task is in flight: changes arriving during a build set a dirty flag and cause
+//! exactly one more build when it ends, however many there were, so a storm of stores queues
+//! no work. A failed rebuild keeps the previous model (retried on the next change, or by a
+//! query after [`REBUILD_RETRY`]); a failed first build leaves nothing behind.
 //!
 //! Memory is bounded: the cache holds at most `capacity` tasks (least recently used evicted
 //! first; default [`ModelCache::DEFAULT_CAPACITY`]), and a request for a task the library does
 //! not know (or cannot build) leaves nothing behind, so requests naming random tasks cannot grow
 //! it. Each model is bounded in turn by the library's [`dmplab_common::Limits`] (examples per
-//! task, samples, DOFs, basis functions).
+//! task, samples, DOFs, basis functions). A deleted task's model is freed at once.
 
-use dmp::{Generalized, TaskLibrary};
+use dmp::{Generalized, Outside, Primitive, QueryGeometry, TaskLibrary};
 use dmplab_client::Client;
 use dmplab_common::convert;
+use dmplab_common::generalization;
 use dmplab_common::payload;
 use dmplab_common::wire::error;
 use dmplab_proto::v1::{self, ErrorCode};
+use dmplab_robots::Kinematics;
 use lru::LruCache;
+use std::future::Future;
 use std::num::NonZeroUsize;
-use std::sync::{Arc, Mutex};
-use tokio::sync::OnceCell;
+use std::pin::Pin;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+use tokio::sync::oneshot;
 
 /// Everything needed to answer queries of one task version.
 pub struct TaskModel {
@@ -32,11 +47,17 @@ pub struct TaskModel {
     /// Demonstration ids by library index.
     pub ids: Vec<String>,
     pub goal_model: v1::GoalModel,
+    /// How far a query lies outside the example queries (eq 15 spacing units).
+    pub geometry: QueryGeometry,
+    /// How the model was built (bandwidth chosen, hyperparameters), for the model-info key.
+    pub info: v1::ModelInfo,
 }
 
 impl TaskModel {
-    /// Builds the model of a snapshot (validation, sufficient statistics, GPR fit).
+    /// Builds the model of a snapshot (validation, sufficient statistics, GPR fit, and the
+    /// leave-one-out bandwidth of a task that leaves c unset).
     pub fn build(snapshot: v1::TaskSnapshot) -> Result<Self, v1::Error> {
+        let started = Instant::now();
         let config = snapshot.config.clone().ok_or_else(|| {
             error(
                 ErrorCode::Internal,
@@ -54,9 +75,36 @@ impl TaskModel {
             .iter()
             .map(|d| convert::example_from_wire(d, &config))
             .collect::<Result<Vec<_>, _>>()?;
-        let library = TaskLibrary::new(examples, convert::library_config(&config)?)
-            .map_err(|e| convert::from_dmp(&e, "", &ids))?;
+        let math = convert::library_config(&config)?;
+        let library = match TaskLibrary::new(examples.clone(), math.clone()) {
+            // Leave-one-out finds no c that predicts every example from the others (e.g. two
+            // far-apart clusters): the task is still answerable with the paper's c.
+            Err(dmp::Error::Empty(reason)) if math.auto_bandwidth.is_some() => {
+                tracing::warn!(
+                    task = snapshot.task,
+                    reason,
+                    "leave-one-out bandwidth selection failed; using the default c"
+                );
+                TaskLibrary::new(
+                    examples,
+                    dmp::LibraryConfig {
+                        auto_bandwidth: None,
+                        ..math
+                    },
+                )
+            }
+            other => other,
+        }
+        .map_err(|e| convert::from_dmp(&e, "", &ids))?;
         let goal_model = convert::goal_model(&library);
+        let geometry = QueryGeometry::of(&library);
+        let info = generalization::model_info(
+            &snapshot.task,
+            snapshot.version,
+            &config,
+            &library,
+            started.elapsed().as_secs_f64() * 1e3,
+        );
         Ok(Self {
             task: snapshot.task,
             version: snapshot.version,
@@ -64,7 +112,14 @@ impl TaskModel {
             library,
             ids,
             goal_model,
+            geometry,
+            info,
         })
+    }
+
+    /// The default bandwidth c in force (given, or chosen by leave-one-out).
+    pub fn bandwidth(&self) -> f64 {
+        self.library.config().bandwidth
     }
 
     /// Generalizes to `query`; errors name examples by id.
@@ -77,22 +132,149 @@ impl TaskModel {
             .generalize(query, options)
             .map_err(|e| convert::from_dmp(&e, "", &self.ids))
     }
+
+    /// How far `query` lies outside the example queries, or the EXTRAPOLATION error when the
+    /// task's policy is `reject` and it lies beyond the margin (checked before generalizing).
+    pub fn outside(&self, query: &[f64]) -> Result<Outside, v1::Error> {
+        if query.len() != self.library.query_dim() {
+            return Err(error(
+                ErrorCode::InvalidArgument,
+                format!(
+                    "the query has {} coordinates, the task's queries {}",
+                    query.len(),
+                    self.library.query_dim()
+                ),
+                "query",
+            ));
+        }
+        dmp::error::check_finite("query", query)
+            .map_err(|e| convert::from_dmp(&e, "", &self.ids))?;
+        let outside = self.geometry.measure(query);
+        match generalization::rejection(&self.config, &outside, &self.ids) {
+            Some(e) => Err(e),
+            None => Ok(outside),
+        }
+    }
+
+    /// Adds to a policy's provenance what the task's policy says about where the query lies
+    /// (with the error estimate) and, where a kinematic model is known (the task's, else
+    /// `kinematics` from the request), the goal's spread at the hand in metres.
+    pub fn annotate(
+        &self,
+        policy: &mut v1::Policy,
+        generalized: &Generalized,
+        outside: &Outside,
+        kinematics: &str,
+    ) -> Result<(), v1::Error> {
+        let name = if self.config.kinematics.is_empty() {
+            kinematics
+        } else {
+            &self.config.kinematics
+        };
+        let hand = kinematic_model(name, "options.kinematics")?
+            .map(|model| {
+                if model.dof() != self.library.dofs() {
+                    return Err(error(
+                        ErrorCode::InvalidArgument,
+                        format!(
+                            "kinematic model {name:?} has {} joints, the task {} DOFs",
+                            model.dof(),
+                            self.library.dofs()
+                        ),
+                        "options.kinematics",
+                    ));
+                }
+                let goal = match &generalized.policy {
+                    dmp::Policy::Discrete(d) => d.goal(),
+                    dmp::Policy::Periodic(p) => p.goal(),
+                };
+                let j = model.jacobian(goal);
+                let rows: Vec<f64> = (0..3)
+                    .flat_map(|r| (0..j.ncols()).map(move |c| (r, c)))
+                    .map(|(r, c)| j[(r, c)])
+                    .collect();
+                Ok(generalization::hand_spread(
+                    &rows,
+                    &generalized.goal_variance,
+                ))
+            })
+            .transpose()?
+            .flatten();
+        let provenance = policy.provenance.get_or_insert_with(Default::default);
+        if let (Some((covariance, spread)), Some(u)) = (hand, provenance.uncertainty.as_mut()) {
+            u.hand_covariance = covariance;
+            u.hand_sd = spread;
+        }
+        provenance.extrapolation = Some(generalization::extrapolation(
+            &self.config,
+            outside,
+            Some(generalized),
+            &self.ids,
+        ));
+        Ok(())
+    }
 }
 
-type Slot = Arc<OnceCell<Arc<TaskModel>>>;
+/// The robot model a kinematics name stands for ([`generalization::KINEMATICS_MODELS`]).
+pub fn kinematic_model(name: &str, field: &str) -> Result<Option<Box<dyn Kinematics>>, v1::Error> {
+    use dmplab_robots::models;
+    generalization::check_kinematics(name, field)?;
+    Ok(match name {
+        "hoap-reach" => Some(Box::new(models::Hoap3Reach::new())),
+        "cbi-arm" => Some(Box::new(models::CbiArm::new())),
+        "pa10-throw" => Some(Box::new(models::ThrowingChain::new())),
+        _ => None,
+    })
+}
 
-/// The cache. A model is built at most once per slot; concurrent requests for a task that is
-/// being built wait for the same build. A failed build removes its slot, so the next request
-/// retries (the library may have been briefly unreachable) and unknown tasks take no room. An
-/// evicted slot still being built finishes for the requests waiting on it, uncached.
+/// A failed rebuild is retried by a query no sooner than this (a change event retries at once).
+pub const REBUILD_RETRY: Duration = Duration::from_secs(1);
+
+type BuildResult = Result<Arc<TaskModel>, v1::Error>;
+type BuildFuture = Pin<Box<dyn Future<Output = BuildResult> + Send>>;
+/// Fetches and builds the model of a task (the library client in service; a stub in tests).
+type Source = Arc<dyn Fn(String) -> BuildFuture + Send + Sync>;
+
+/// One task's state in the cache.
+#[derive(Default)]
+struct Entry {
+    /// The newest model built; queries are answered from it.
+    current: Option<Arc<TaskModel>>,
+    /// The newest library version heard of (change events).
+    wanted: u64,
+    building: bool,
+    /// A change arrived during the build in flight: build once more when it ends.
+    dirty: bool,
+    /// The task was deleted or evicted: the build in flight ends the loop.
+    retired: bool,
+    /// When the last build failed (queries retry a stale model's build after REBUILD_RETRY).
+    failed_at: Option<Instant>,
+    /// Requests waiting for the first model.
+    waiters: Vec<oneshot::Sender<BuildResult>>,
+}
+
+type Slot = Arc<Mutex<Entry>>;
+type Slots = Arc<Mutex<LruCache<String, Slot>>>;
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The cache (module doc: rebuilds off the query path, bounded memory).
 pub struct ModelCache {
-    slots: Mutex<LruCache<String, Slot>>,
+    slots: Slots,
 }
 
 impl Default for ModelCache {
     fn default() -> Self {
         Self::new(Self::DEFAULT_CAPACITY)
     }
+}
+
+/// What a request does after looking at its task's entry.
+enum Next {
+    Ready(Arc<TaskModel>),
+    Wait(oneshot::Receiver<BuildResult>),
 }
 
 impl ModelCache {
@@ -104,22 +286,13 @@ impl ModelCache {
     pub fn new(capacity: usize) -> Self {
         let capacity = NonZeroUsize::new(capacity).unwrap_or(NonZeroUsize::MIN);
         Self {
-            slots: Mutex::new(LruCache::new(capacity)),
+            slots: Arc::new(Mutex::new(LruCache::new(capacity))),
         }
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, LruCache<String, Slot>> {
-        self.slots.lock().unwrap_or_else(|p| p.into_inner())
-    }
-
-    /// The slot of `task`, created (evicting the least recently used when full) if absent.
-    fn slot(&self, task: &str) -> Slot {
-        self.lock().get_or_insert_ref(task, Slot::default).clone()
-    }
-
-    /// Tasks with a slot (built, or being built).
+    /// Tasks with an entry (built, or being built).
     pub fn len(&self) -> usize {
-        self.lock().len()
+        lock(&self.slots).len()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -128,33 +301,186 @@ impl ModelCache {
 
     /// Whether `task` has a built model in the cache (does not count as a use).
     pub fn contains(&self, task: &str) -> bool {
-        self.lock().peek(task).is_some_and(|s| s.get().is_some())
+        lock(&self.slots)
+            .peek(task)
+            .is_some_and(|s| lock(s).current.is_some())
     }
 
-    /// The model of `task`, fetched and built on first use.
-    pub async fn get(&self, client: &Client, task: &str) -> Result<Arc<TaskModel>, v1::Error> {
-        let slot = self.slot(task);
-        let result = self.build_into(&slot, client, task).await;
-        if result.is_err() {
-            let mut slots = self.lock();
-            if slots
-                .peek(task)
-                .is_some_and(|s| Arc::ptr_eq(s, &slot) && s.get().is_none())
-            {
-                slots.pop(task);
+    /// The model of `task`: the newest built (a rebuild of a stale one starts in the
+    /// background), or, for a task without one, the first build's result.
+    pub async fn get(&self, client: &Client, task: &str) -> BuildResult {
+        self.get_from(library_source(client), task).await
+    }
+
+    async fn get_from(&self, source: Source, task: &str) -> BuildResult {
+        let next = {
+            let mut slots = lock(&self.slots);
+            let slot = match slots.get(task) {
+                Some(slot) => slot.clone(),
+                None => {
+                    let slot = Slot::default();
+                    if let Some((evicted, old)) = slots.push(task.to_string(), slot.clone())
+                        && evicted != task
+                    {
+                        lock(&old).retired = true;
+                    }
+                    slot
+                }
+            };
+            drop(slots);
+            let mut entry = lock(&slot);
+            let stale = entry
+                .current
+                .as_ref()
+                .is_some_and(|m| m.version < entry.wanted)
+                && entry.failed_at.is_none_or(|t| t.elapsed() >= REBUILD_RETRY);
+            let next = match entry.current.clone() {
+                Some(model) => Next::Ready(model),
+                None => {
+                    let (tx, rx) = oneshot::channel();
+                    entry.waiters.push(tx);
+                    Next::Wait(rx)
+                }
+            };
+            // A build in flight fetches the newest snapshot already: a query never marks it
+            // dirty (only a change event arriving during the build does).
+            if (entry.current.is_none() || stale) && !entry.building {
+                self.start_build(&mut entry, &slot, &source, task);
+            }
+            next
+        };
+        match next {
+            Next::Ready(model) => Ok(model),
+            Next::Wait(rx) => rx.await.unwrap_or_else(|_| {
+                Err(error(
+                    ErrorCode::Internal,
+                    "the model build ended without a result",
+                    "",
+                ))
+            }),
+        }
+    }
+
+    /// Starts the build loop of `slot` unless one is in flight (then marks it dirty).
+    fn start_build(&self, entry: &mut Entry, slot: &Slot, source: &Source, task: &str) {
+        if entry.building {
+            entry.dirty = true;
+            return;
+        }
+        entry.building = true;
+        entry.dirty = false;
+        let (slot, slots, source, task) = (
+            slot.clone(),
+            self.slots.clone(),
+            source.clone(),
+            task.to_string(),
+        );
+        tokio::spawn(build_loop(slot, slots, source, task));
+    }
+
+    /// Frees the model of `task` whatever its version (the task was deleted).
+    pub fn forget(&self, task: &str) {
+        if let Some(slot) = lock(&self.slots).pop(task) {
+            lock(&slot).retired = true;
+        }
+    }
+
+    /// Applies a library change event: a deleted task's model is freed; a cached task older
+    /// than the event is rebuilt in the background (its queries keep the previous model until
+    /// the new one is ready). Tasks not cached are built on their first request.
+    pub fn on_change(&self, event: &v1::TaskChanged, client: &Client) {
+        self.on_change_from(event, library_source(client));
+    }
+
+    fn on_change_from(&self, event: &v1::TaskChanged, source: Source) {
+        if event.deleted {
+            self.forget(&event.task);
+            return;
+        }
+        let Some(slot) = lock(&self.slots).peek(&event.task).cloned() else {
+            return;
+        };
+        let mut entry = lock(&slot);
+        entry.wanted = entry.wanted.max(event.version);
+        let stale = entry
+            .current
+            .as_ref()
+            .is_none_or(|m| m.version < event.version);
+        if stale {
+            self.start_build(&mut entry, &slot, &source, &event.task);
+        }
+    }
+}
+
+/// Builds `task` until no change arrived during the last build; hands every result to the
+/// requests waiting for a first model.
+async fn build_loop(slot: Slot, slots: Slots, source: Source, task: String) {
+    loop {
+        let result = source(task.clone()).await;
+        let mut entry = lock(&slot);
+        match &result {
+            Ok(model) => {
+                tracing::info!(
+                    task,
+                    version = model.version,
+                    examples = model.ids.len(),
+                    bandwidth = model.bandwidth(),
+                    build_ms = model.info.build_time_ms,
+                    "built task model"
+                );
+                if entry
+                    .current
+                    .as_ref()
+                    .is_none_or(|m| m.version <= model.version)
+                {
+                    entry.current = Some(model.clone());
+                }
+                entry.wanted = entry.wanted.max(model.version);
+                entry.failed_at = None;
+            }
+            Err(e) => {
+                entry.failed_at = Some(Instant::now());
+                if entry.current.is_some() {
+                    tracing::warn!(
+                        task,
+                        error = e.message,
+                        "model rebuild failed; keeping the previous model"
+                    );
+                }
             }
         }
-        result
+        for waiter in entry.waiters.drain(..) {
+            let _ = waiter.send(result.clone());
+        }
+        if entry.dirty && !entry.retired {
+            entry.dirty = false;
+            continue;
+        }
+        entry.building = false;
+        let empty = entry.current.is_none();
+        drop(entry);
+        if empty {
+            // A failed first build leaves nothing behind (unknown tasks take no room).
+            let mut slots = lock(&slots);
+            if slots.peek(&task).is_some_and(|s| Arc::ptr_eq(s, &slot)) {
+                let entry = lock(&slot);
+                if entry.current.is_none() && !entry.building && entry.waiters.is_empty() {
+                    drop(entry);
+                    slots.pop(&task);
+                }
+            }
+        }
+        return;
     }
+}
 
-    async fn build_into(
-        &self,
-        slot: &Slot,
-        client: &Client,
-        task: &str,
-    ) -> Result<Arc<TaskModel>, v1::Error> {
-        slot.get_or_try_init(|| async {
-            let snapshot = client.snapshot(task).await.map_err(|mut e| {
+/// The library as a model source: the task's snapshot, built on the blocking pool.
+fn library_source(client: &Client) -> Source {
+    let client = client.clone();
+    Arc::new(move |task: String| {
+        let client = client.clone();
+        Box::pin(async move {
+            let snapshot = client.snapshot(&task).await.map_err(|mut e| {
                 if e.code == ErrorCode::Unavailable as i32 {
                     e.code = ErrorCode::LibraryUnavailable as i32;
                     e.message = format!("the library did not answer: {}", e.message);
@@ -166,47 +492,13 @@ impl ModelCache {
                 .map_err(|e| {
                     error(ErrorCode::Internal, format!("model build failed: {e}"), "")
                 })??;
-            tracing::info!(
-                task = model.task,
-                version = model.version,
-                examples = model.ids.len(),
-                "built task model"
-            );
             Ok(Arc::new(model))
         })
-        .await
-        .cloned()
-    }
-
-    /// Drops the cached model of `task` if it is older than `version` (a change event).
-    pub fn invalidate(&self, task: &str, version: u64) {
-        let mut slots = self.lock();
-        let stale = slots
-            .peek(task)
-            .is_some_and(|slot| slot.get().is_none_or(|m| m.version < version));
-        if stale {
-            slots.pop(task);
-        }
-    }
-
-    /// Frees the model of `task` whatever its version (the task was deleted).
-    pub fn forget(&self, task: &str) {
-        self.lock().pop(task);
-    }
-
-    /// Applies a library change event: a deleted task's model is freed, a changed task's model
-    /// is dropped if older than the event.
-    pub fn on_change(&self, event: &v1::TaskChanged) {
-        if event.deleted {
-            self.forget(&event.task);
-        } else {
-            self.invalidate(&event.task, event.version);
-        }
-    }
+    })
 }
 
 /// Calls `on_change` with every change event of the library (`dmplab/library/*/changed`), e.g.
-/// to retire cached task models; the returned task runs until aborted.
+/// to rebuild cached task models; the returned task runs until aborted.
 pub async fn follow_changes(
     session: &zenoh::Session,
     on_change: impl Fn(v1::TaskChanged) + Send + 'static,
@@ -228,6 +520,8 @@ pub async fn follow_changes(
 mod tests {
     use super::*;
     use dmp::{Example, LibraryConfig, Trajectory};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use tokio::sync::Semaphore;
 
     /// A built model of `task` at `version`: three 1-DOF reaches over a 1-D query.
     fn model(task: &str, version: u64) -> Arc<TaskModel> {
@@ -248,55 +542,201 @@ mod tests {
             })
             .collect();
         let library = TaskLibrary::new(examples, LibraryConfig::discrete(5)).unwrap();
-        let goal_model = convert::goal_model(&library);
+        let config = v1::TaskConfig::default();
         Arc::new(TaskModel {
             task: task.to_string(),
             version,
-            config: v1::TaskConfig::default(),
+            goal_model: convert::goal_model(&library),
+            geometry: QueryGeometry::of(&library),
+            info: generalization::model_info(task, version, &config, &library, 0.0),
+            config,
             library,
             ids: vec!["a".into(), "b".into(), "c".into()],
-            goal_model,
         })
     }
 
-    fn put(cache: &ModelCache, task: &str, version: u64) {
-        assert!(cache.slot(task).set(model(task, version)).is_ok());
+    /// A model source whose library is at `version` (settable), counting its builds; each
+    /// build waits for a permit of `gate` (so a test holds builds in flight), or fails for
+    /// tasks named "unknown".
+    struct Stub {
+        version: Arc<AtomicUsize>,
+        builds: Arc<AtomicUsize>,
+        gate: Arc<Semaphore>,
+    }
+
+    impl Stub {
+        fn new(version: usize, open: bool) -> Self {
+            Self {
+                version: Arc::new(AtomicUsize::new(version)),
+                builds: Arc::new(AtomicUsize::new(0)),
+                gate: Arc::new(Semaphore::new(if open {
+                    Semaphore::MAX_PERMITS
+                } else {
+                    0
+                })),
+            }
+        }
+
+        fn source(&self) -> Source {
+            let (version, builds, gate) =
+                (self.version.clone(), self.builds.clone(), self.gate.clone());
+            Arc::new(move |task: String| {
+                let (version, builds, gate) = (version.clone(), builds.clone(), gate.clone());
+                Box::pin(async move {
+                    builds.fetch_add(1, Ordering::SeqCst);
+                    gate.acquire().await.expect("gate open").forget();
+                    if task == "unknown" {
+                        return Err(error(ErrorCode::UnknownTask, "no such task", "task"));
+                    }
+                    Ok(model(&task, version.load(Ordering::SeqCst) as u64))
+                })
+            })
+        }
+    }
+
+    fn changed(task: &str, version: u64, deleted: bool) -> v1::TaskChanged {
+        v1::TaskChanged {
+            task: task.into(),
+            version,
+            deleted,
+        }
+    }
+
+    /// Waits (yielding to the build tasks) until `done` holds; panics after many rounds.
+    async fn settle(done: impl Fn() -> bool) {
+        for _ in 0..10_000 {
+            if done() {
+                return;
+            }
+            tokio::task::yield_now().await;
+        }
+        panic!("the cache did not settle");
     }
 
     /// Past its capacity the cache evicts the least recently used task, not the oldest one.
-    #[test]
-    fn a_full_cache_evicts_the_least_recently_used_task() {
+    #[tokio::test]
+    async fn a_full_cache_evicts_the_least_recently_used_task() {
         let cache = ModelCache::new(2);
-        put(&cache, "a", 1);
-        put(&cache, "b", 1);
-        cache.slot("a"); // a request for a: b is now the least recently used
-        put(&cache, "c", 1);
+        let stub = Stub::new(1, true);
+        for task in ["a", "b", "a", "c"] {
+            cache.get_from(stub.source(), task).await.unwrap();
+        }
         assert_eq!(cache.len(), 2);
         assert!(cache.contains("a") && cache.contains("c"));
         assert!(!cache.contains("b"));
     }
 
-    /// A delete event frees the task's model whatever its version; a change event drops only
-    /// models older than it.
-    #[test]
-    fn deletes_free_the_model_and_changes_drop_only_older_models() {
-        let cache = ModelCache::new(4);
-        put(&cache, "kept", 5);
-        put(&cache, "deleted", 5);
-        let event = |task: &str, version, deleted| v1::TaskChanged {
-            task: task.into(),
-            version,
-            deleted,
+    /// A request for a task without a model waits for the first build; a failed first build
+    /// answers its typed error and leaves nothing behind.
+    #[tokio::test]
+    async fn a_first_request_waits_for_the_build_and_a_failed_build_leaves_nothing() {
+        let cache = Arc::new(ModelCache::new(4));
+        let stub = Stub::new(3, false);
+        let waiting = {
+            let (cache, source) = (cache.clone(), stub.source());
+            tokio::spawn(async move { cache.get_from(source, "t").await })
         };
-        cache.on_change(&event("kept", 5, false));
+        settle(|| stub.builds.load(Ordering::SeqCst) == 1).await;
         assert!(
-            cache.contains("kept"),
-            "an event of the cached version keeps it"
+            !waiting.is_finished(),
+            "answered before the model was built"
         );
-        cache.on_change(&event("deleted", 0, true));
-        assert!(!cache.contains("deleted"));
+        stub.gate.add_permits(1);
+        assert_eq!(waiting.await.unwrap().unwrap().version, 3);
+        stub.gate.add_permits(1);
+        let e = cache
+            .get_from(stub.source(), "unknown")
+            .await
+            .err()
+            .unwrap();
+        assert_eq!(e.code, ErrorCode::UnknownTask as i32);
+        settle(|| cache.len() == 1).await;
+        assert!(cache.contains("t") && !cache.contains("unknown"));
+    }
+
+    /// After a change event the model is rebuilt in the background: a query during the build
+    /// gets the previous version at once, a query after it the new one.
+    #[tokio::test]
+    async fn queries_during_a_rebuild_get_the_previous_model() {
+        let cache = ModelCache::new(4);
+        let stub = Stub::new(1, false);
+        stub.gate.add_permits(1);
+        assert_eq!(cache.get_from(stub.source(), "t").await.unwrap().version, 1);
+        stub.version.store(2, Ordering::SeqCst);
+        cache.on_change_from(&changed("t", 2, false), stub.source());
+        settle(|| stub.builds.load(Ordering::SeqCst) == 2).await;
+        assert_eq!(cache.get_from(stub.source(), "t").await.unwrap().version, 1);
+        stub.gate.add_permits(1);
+        let cache = &cache;
+        settle(|| {
+            lock(&cache.slots)
+                .peek("t")
+                .is_some_and(|s| lock(s).current.as_ref().unwrap().version == 2)
+        })
+        .await;
+        assert_eq!(cache.get_from(stub.source(), "t").await.unwrap().version, 2);
+        assert_eq!(stub.builds.load(Ordering::SeqCst), 2);
+    }
+
+    /// Many changes during one build cause one more build, not one per change, and queries of
+    /// a stale model during a build start none.
+    #[tokio::test]
+    async fn a_storm_of_changes_coalesces_into_one_more_build() {
+        let cache = ModelCache::new(4);
+        let stub = Stub::new(1, false);
+        stub.gate.add_permits(1);
+        cache.get_from(stub.source(), "t").await.unwrap();
+        for v in 2..=20 {
+            stub.version.store(v, Ordering::SeqCst);
+            cache.on_change_from(&changed("t", v as u64, false), stub.source());
+            cache.get_from(stub.source(), "t").await.unwrap();
+        }
+        settle(|| stub.builds.load(Ordering::SeqCst) == 2).await;
+        stub.gate.add_permits(2);
+        let cache = &cache;
+        settle(|| {
+            lock(&cache.slots)
+                .peek("t")
+                .is_some_and(|s| !lock(s).building)
+        })
+        .await;
+        assert_eq!(
+            stub.builds.load(Ordering::SeqCst),
+            3,
+            "1 first + 1 + 1 coalesced"
+        );
+        assert_eq!(
+            cache.get_from(stub.source(), "t").await.unwrap().version,
+            20
+        );
+    }
+
+    /// A delete event frees the task's model whatever its version; a change event of the cached
+    /// version (or older) keeps it without a rebuild.
+    #[tokio::test]
+    async fn deletes_free_the_model_and_old_changes_keep_it() {
+        let cache = ModelCache::new(4);
+        let stub = Stub::new(5, true);
+        cache.get_from(stub.source(), "kept").await.unwrap();
+        cache.get_from(stub.source(), "deleted").await.unwrap();
+        cache.on_change_from(&changed("kept", 5, false), stub.source());
+        assert_eq!(
+            stub.builds.load(Ordering::SeqCst),
+            2,
+            "no rebuild for the same version"
+        );
+        cache.on_change_from(&changed("deleted", 0, true), stub.source());
+        assert!(cache.contains("kept") && !cache.contains("deleted"));
         assert_eq!(cache.len(), 1);
-        cache.on_change(&event("kept", 6, false));
-        assert!(cache.is_empty());
+    }
+
+    /// Every kinematics name the configuration accepts maps to a robot model.
+    #[test]
+    fn every_accepted_kinematics_name_has_a_model() {
+        for name in generalization::KINEMATICS_MODELS {
+            assert!(kinematic_model(name, "f").unwrap().is_some(), "{name}");
+        }
+        assert!(kinematic_model("", "f").unwrap().is_none());
+        assert_eq!(kinematic_model("x", "f").err().unwrap().field, "f");
     }
 }

@@ -115,9 +115,11 @@ pub async fn serve_with_limits(
     {
         let shared = shared.clone();
         tasks.push(
-            follow_changes(&session, move |event| shared.cache.on_change(&event))
-                .await
-                .map_err(z)?,
+            follow_changes(&session, move |event| {
+                shared.cache.on_change(&event, &shared.client)
+            })
+            .await
+            .map_err(z)?,
         );
     }
 
@@ -215,6 +217,20 @@ pub async fn serve_with_limits(
         }));
     }
 
+    let model_info = session
+        .declare_queryable(keys::generalizer_model("*"))
+        .await
+        .map_err(z)?;
+    {
+        let shared = shared.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Ok(query) = model_info.recv_async().await {
+                let shared = shared.clone();
+                tokio::spawn(async move { shared.on_model_info(query).await });
+            }
+        }));
+    }
+
     let token = session
         .liveliness()
         .declare_token(keys::alive("generalizer", instance))
@@ -294,6 +310,38 @@ impl Shared {
         {
             self.publish(&keys::robot_trajectory(&robot), format, policy)
                 .await;
+        }
+    }
+
+    /// A get on `dmplab/generalizer/<task>/model`: how the task's model was built (built first
+    /// if needed), answered by the replica the request's route names.
+    async fn on_model_info(&self, query: zenoh::query::Query) {
+        let key = query.key_expr().as_str().to_string();
+        let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
+        if !self.replicas.wins(&route_key(&task, "model-info")) {
+            return;
+        }
+        let format = payload::reply_format(&query);
+        let result = match keys::check_id("task", &task) {
+            Err(e) => Err(error(ErrorCode::InvalidArgument, e.to_string(), "task")),
+            Ok(()) => self
+                .cache
+                .get(&self.client, &task)
+                .await
+                .map(|m| m.info.clone()),
+        };
+        let reply = v1::ModelInfoReply {
+            result: Some(match result {
+                Ok(info) => v1::model_info_reply::Result::Info(info),
+                Err(e) => v1::model_info_reply::Result::Error(e),
+            }),
+        };
+        if let Err(e) = query
+            .reply(query.key_expr().clone(), encode(format, &reply))
+            .encoding(payload::encoding(format))
+            .await
+        {
+            warn!(key, error = %e, "reply failed");
         }
     }
 
@@ -378,11 +426,18 @@ impl Shared {
         let instance = self.instance.clone();
         let task = task.to_string();
         let inline = model.ids.len() <= INLINE_MAX_EXAMPLES;
+        let kinematics = request
+            .options
+            .as_ref()
+            .map(|o| o.kinematics.clone())
+            .unwrap_or_default();
         let work = move || -> Result<v1::Policy, v1::Error> {
             let started = Instant::now();
+            // The task's extrapolation policy first: `reject` refuses before any work.
+            let outside = model.outside(&request.query)?;
             let generalized = model.generalize(&request.query, &options)?;
             let compute_time_us = started.elapsed().as_secs_f64() * 1e6;
-            Ok(convert::policy_to_wire(
+            let mut policy = convert::policy_to_wire(
                 &generalized,
                 PolicyContext {
                     task: &task,
@@ -394,12 +449,14 @@ impl Shared {
                     dof_names: &model.config.dof_names,
                     extra_names: &model.config.extra_names,
                     variant: convert::variant(request.options.as_ref()),
-                    bandwidth: options.bandwidth.unwrap_or(model.config.bandwidth),
+                    bandwidth: options.bandwidth.unwrap_or(model.bandwidth()),
                     compute_time_us,
                     generalizer: &instance,
                     goal_model: include_goal_model.then(|| model.goal_model.clone()),
                 },
-            ))
+            );
+            model.annotate(&mut policy, &generalized, &outside, &kinematics)?;
+            Ok(policy)
         };
         // A query of a small library costs tens of microseconds: answering it on the async
         // worker saves two thread hand-offs (a large share of the round trip on a busy host).

@@ -13,7 +13,7 @@ use dmplab_common::wire::error;
 use dmplab_proto::v1::{self, ErrorCode, MovementKind};
 use prost::Message;
 use redb::{Database, ReadableDatabase, ReadableTable, TableDefinition};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 use std::sync::Mutex;
 
@@ -27,10 +27,33 @@ struct TaskIndex {
     version: u64,
     config: Option<v1::TaskConfig>,
     shape: Option<Shape>,
-    /// Query point (as bit patterns) -> demonstration id.
-    queries: HashMap<Vec<u64>, String>,
+    /// Query point (as bit patterns) -> the demonstrations at it (several when the task keeps
+    /// repeated demonstrations).
+    queries: HashMap<Vec<u64>, BTreeSet<String>>,
     /// Demonstration id -> its query point.
     ids: BTreeMap<String, Vec<u64>>,
+}
+
+impl TaskIndex {
+    fn insert(&mut self, id: &str, q: Vec<u64>) {
+        self.queries
+            .entry(q.clone())
+            .or_default()
+            .insert(id.to_string());
+        self.ids.insert(id.to_string(), q);
+    }
+
+    /// Forgets demonstration `id` (and its query point, if no other demonstration has it).
+    fn remove(&mut self, id: &str) {
+        if let Some(q) = self.ids.remove(id)
+            && let Some(at) = self.queries.get_mut(&q)
+        {
+            at.remove(id);
+            if at.is_empty() {
+                self.queries.remove(&q);
+            }
+        }
+    }
 }
 
 /// Dimensions every example of a task shares.
@@ -112,8 +135,7 @@ impl Store {
             let config = t.config.clone().unwrap_or_default();
             t.shape.get_or_insert(shape_of(&demo, &config));
             let q = bits(&demo.query);
-            t.queries.insert(q.clone(), id.to_string());
-            t.ids.insert(id.to_string(), q);
+            t.insert(id, q);
         }
         *self.index.lock().unwrap_or_else(|p| p.into_inner()) = index;
         Ok(())
@@ -263,9 +285,7 @@ impl Store {
         let mut next = current.clone();
         next.version += 1;
         for id in &ids {
-            if let Some(q) = next.ids.remove(id) {
-                next.queries.remove(&q);
-            }
+            next.remove(id);
         }
         if request.all {
             next.config = None;
@@ -447,9 +467,7 @@ fn validate_into(
         extras: example.extras.len(),
     };
     // Replacing a demonstration frees its query point.
-    if let Some(old) = index.ids.remove(&d.id) {
-        index.queries.remove(&old);
-    }
+    index.remove(&d.id);
     let inconsistent = |what: &str, expected: usize, got: usize, f: &str| {
         error(
             ErrorCode::Inconsistent,
@@ -471,15 +489,19 @@ fn validate_into(
         }
     }
     let q = bits(&example.query);
-    if let Some(other) = index.queries.get(&q) {
+    let reject_repeats =
+        dmplab_common::generalization::repeated_queries(config) == dmp::RepeatedQueries::Reject;
+    if reject_repeats && let Some(other) = index.queries.get(&q).and_then(|s| s.first()) {
         return Err(error(
             ErrorCode::DuplicateQuery,
-            format!("demonstration {} has the same query point as {other}", d.id),
+            format!(
+                "demonstration {} has the same query point as {other} (the task rejects repeated demonstrations)",
+                d.id
+            ),
             format!("{field}.query"),
         ));
     }
     index.shape = Some(shape);
-    index.queries.insert(q.clone(), d.id.clone());
-    index.ids.insert(d.id.clone(), q);
+    index.insert(&d.id, q);
     Ok(())
 }

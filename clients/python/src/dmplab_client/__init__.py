@@ -11,7 +11,16 @@ generalization) from Python over Zenoh. See docs/python.md.
 from . import keys, wire
 from .client import DEFAULT_TIMEOUT, Client, Subscription, new_request_id
 from .dmp import DiscreteDmp, PeriodicDmp, Rollout, from_policy
-from .enums import ErrorCode, ExecutionStatus, MovementKind, Variant
+from .enums import (
+    BandwidthMethod,
+    ErrorCode,
+    ExecutionStatus,
+    ExtrapolationPolicy,
+    MovementKind,
+    NoiseModel,
+    RepeatedQueries,
+    Variant,
+)
 from .errors import DmplabError
 from .messages import (
     Demonstration,
@@ -21,12 +30,15 @@ from .messages import (
     GeneralizeReply,
     GeneralizeRequest,
     GoalModel,
+    Extrapolation,
+    ModelInfo,
     Policy,
     QueryOptions,
     TargetUpdate,
     TaskConfig,
     TaskSnapshot,
     TaskSummary,
+    Uncertainty,
 )
 from .session import DEFAULT_ENDPOINT, add_session_args, config, config_from_args
 
@@ -60,6 +72,13 @@ __all__ = [
     "TaskSnapshot",
     "TaskSummary",
     "Variant",
+    "BandwidthMethod",
+    "Extrapolation",
+    "ExtrapolationPolicy",
+    "ModelInfo",
+    "NoiseModel",
+    "RepeatedQueries",
+    "Uncertainty",
     "keys",
     "wire",
     "add_session_args",

@@ -323,6 +323,15 @@ class Client:
         reply = self.request(keys.generalizer_query(task), req, m.GeneralizeReply, timeout=timeout)
         return self._result(reply, "policy")
 
+    def model_info(self, task: str, timeout: Optional[float] = None) -> m.ModelInfo:
+        """How the generalizer built a task's model (``dmplab/generalizer/<task>/model``): the
+        bandwidth c in force and how it was chosen (``bandwidth_method``, with the leave-one-out
+        ``bandwidth_curve`` when the task leaves c unset), the noise model and the GPR
+        hyperparameters per output. Builds the model first if no generalizer has it."""
+        keys.check_id("task", task)
+        reply = self.request(keys.generalizer_model(task), None, m.ModelInfoReply, timeout=timeout)
+        return self._result(reply, "info")
+
     def publish_request(
         self,
         task: str,

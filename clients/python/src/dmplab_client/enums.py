@@ -25,6 +25,37 @@ class Variant(str, enum.Enum):
     LOCAL_LINEAR = "VARIANT_LOCAL_LINEAR"
 
 
+class NoiseModel(str, enum.Enum):
+    """What the GPR noise of a task models: ``UNSPECIFIED`` is fitted."""
+
+    UNSPECIFIED = "NOISE_MODEL_UNSPECIFIED"
+    FITTED = "NOISE_MODEL_FITTED"
+    EXACT = "NOISE_MODEL_EXACT"
+
+
+class RepeatedQueries(str, enum.Enum):
+    """Demonstrations sharing a query point: ``UNSPECIFIED`` keeps them."""
+
+    UNSPECIFIED = "REPEATED_QUERIES_UNSPECIFIED"
+    KEEP = "REPEATED_QUERIES_KEEP"
+    REJECT = "REPEATED_QUERIES_REJECT"
+
+
+class ExtrapolationPolicy(str, enum.Enum):
+    """A task's answer to a query outside its examples: ``UNSPECIFIED`` is ``WARN``."""
+
+    UNSPECIFIED = "EXTRAPOLATION_POLICY_UNSPECIFIED"
+    WARN = "EXTRAPOLATION_POLICY_WARN"
+    REJECT = "EXTRAPOLATION_POLICY_REJECT"
+    ALLOW = "EXTRAPOLATION_POLICY_ALLOW"
+
+
+class BandwidthMethod(str, enum.Enum):
+    UNSPECIFIED = "BANDWIDTH_METHOD_UNSPECIFIED"
+    FIXED = "BANDWIDTH_METHOD_FIXED"
+    LEAVE_ONE_OUT = "BANDWIDTH_METHOD_LEAVE_ONE_OUT"
+
+
 class ExecutionStatus(str, enum.Enum):
     UNSPECIFIED = "EXECUTION_STATUS_UNSPECIFIED"
     COMPLETED = "EXECUTION_STATUS_COMPLETED"
@@ -47,10 +78,23 @@ class ErrorCode(str, enum.Enum):
     INTERNAL = "ERROR_CODE_INTERNAL"
     UNSUPPORTED_ENCODING = "ERROR_CODE_UNSUPPORTED_ENCODING"
     UNAVAILABLE = "ERROR_CODE_UNAVAILABLE"
+    EXTRAPOLATION = "ERROR_CODE_EXTRAPOLATION"
 
 
 #: Every enum by its .proto name (the name ``enum:<Name>`` field types refer to).
-ENUMS = {e.__name__: e for e in (MovementKind, Variant, ExecutionStatus, ErrorCode)}
+ENUMS = {
+    e.__name__: e
+    for e in (
+        MovementKind,
+        NoiseModel,
+        RepeatedQueries,
+        ExtrapolationPolicy,
+        Variant,
+        BandwidthMethod,
+        ExecutionStatus,
+        ErrorCode,
+    )
+}
 
 
 def enum_names(e: type) -> List[str]:

@@ -78,6 +78,7 @@ library_config = _task_key("library", "config")
 library_examples = _task_key("library", "examples")
 library_changed = _task_key("library", "changed")
 generalizer_query = _task_key("generalizer", "query")
+generalizer_model = _task_key("generalizer", "model")
 
 
 def policy(task: str, request_id: str) -> str:

@@ -31,7 +31,18 @@ from .dmp import DiscreteDmp, PeriodicDmp, Rollout, from_policy
 
 # The enums and the field-table reader stay importable from here (``messages.ErrorCode``,
 # ``messages.ENUMS``, ``messages.enum_names``, ``messages.message_fields``, as the schema test uses them).
-from .enums import ENUMS, ErrorCode, ExecutionStatus, MovementKind, Variant, enum_names  # noqa: F401
+from .enums import (  # noqa: F401
+    ENUMS,
+    BandwidthMethod,
+    ErrorCode,
+    ExecutionStatus,
+    ExtrapolationPolicy,
+    MovementKind,
+    NoiseModel,
+    RepeatedQueries,
+    Variant,
+    enum_names,
+)
 from .schema import (
     boolean,
     double,
@@ -170,6 +181,13 @@ class TaskConfig(Message):
     dof_names: List[str] = strings(8)
     extra_names: List[str] = strings(9)
     query_description: str = string(10)
+    noise: str = enum_field(11, NoiseModel)
+    repeated_queries: str = enum_field(12, RepeatedQueries)
+    extrapolation: str = enum_field(13, ExtrapolationPolicy)
+    #: Grid steps outside the hull of the example queries (0: the default 0.5).
+    extrapolation_margin: float = double(14)
+    #: A robot model for the goal's spread in metres: "hoap-reach", "cbi-arm", "pa10-throw".
+    kinematics: str = string(15)
 
 
 @dataclass
@@ -203,6 +221,8 @@ class Error(Message):
     field: str = string(3)
     nearest_distance: float = double(4)
     nearest_example: str = string(5)
+    hull_distance: float = double(6)
+    margin: float = double(7)
 
 
 @dataclass
@@ -263,6 +283,7 @@ class QueryOptions(Message):
     bandwidth: float = double(2)
     skip_variance: bool = boolean(3)
     omit_goal_model: bool = boolean(4)
+    kinematics: str = string(5)
 
 
 @dataclass
@@ -292,6 +313,38 @@ class Provenance(Message):
     variant: str = enum_field(8, Variant)
     bandwidth: float = double(9)
     generalizer: str = string(10)
+    uncertainty: Optional["Uncertainty"] = message_field(11, "Uncertainty")
+    extrapolation: Optional["Extrapolation"] = message_field(12, "Extrapolation")
+
+
+@dataclass
+class Uncertainty(Message):
+    """How sure an answer is: GPR sds in the DOFs' units, the hand's spread in metres (where a
+    kinematic model is known), and the kernel mass and effective number of examples behind w."""
+
+    goal_sd: List[float] = doubles(1)
+    timing_sd: float = double(2)
+    extras_sd: List[float] = doubles(3)
+    hand_covariance: List[float] = doubles(4)
+    hand_sd: float = double(5)
+    kernel_mass: float = double(6)
+    effective_examples: float = double(7)
+
+
+@dataclass
+class Extrapolation(Message):
+    """Where the query lies relative to the examples (grid steps) and what the task's policy
+    says; ``goal_error_estimate`` is 2 GPR sds per goal DOF."""
+
+    policy: str = enum_field(1, ExtrapolationPolicy)
+    hull_distance: float = double(2)
+    nearest_distance: float = double(3)
+    nearest_example: str = string(4)
+    margin: float = double(5)
+    beyond_margin: bool = boolean(6)
+    goal_error_estimate: List[float] = doubles(7)
+    timing_error_estimate: float = double(8)
+    warning: str = string(9)
 
 
 @dataclass
@@ -372,6 +425,47 @@ class Policy(Message):
 
 
 @dataclass
+class ModelInfo(Message):
+    """How the generalizer built a task's model (``Client.model_info``)."""
+
+    task: str = string(1)
+    version: int = uint64(2)
+    examples: int = uint32(3)
+    bandwidth: float = double(4)
+    bandwidth_method: str = enum_field(5, BandwidthMethod)
+    bandwidth_curve: List["BandwidthPoint"] = message_list(6, "BandwidthPoint")
+    bandwidth_local_minima: List[float] = doubles(7)
+    noise: str = enum_field(8, NoiseModel)
+    hyperparameters: List["OutputHyperparameters"] = message_list(9, "OutputHyperparameters")
+    repeated_queries: str = enum_field(10, RepeatedQueries)
+    extrapolation: str = enum_field(11, ExtrapolationPolicy)
+    extrapolation_margin: float = double(12)
+    build_time_ms: float = double(13)
+    distinct_queries: int = uint32(14)
+
+
+@dataclass
+class BandwidthPoint(Message):
+    c: float = double(1)
+    error: float = double(2)
+    unanswered: int = uint32(3)
+
+
+@dataclass
+class OutputHyperparameters(Message):
+    output: str = string(1)
+    signal_sd: float = double(2)
+    length_scales: List[float] = doubles(3)
+    noise_sd: float = double(4)
+
+
+@dataclass
+class ModelInfoReply(Message):
+    info: Optional[ModelInfo] = message_field(1, "ModelInfo")
+    error: Optional[Error] = message_field(2, "Error")
+
+
+@dataclass
 class GeneralizeReply(Message):
     request_id: str = string(1)
     policy: Optional[Policy] = message_field(2, "Policy")
@@ -447,9 +541,15 @@ MESSAGES = register(
         GeneralizeRequest,
         ExampleWeight,
         Provenance,
+        Uncertainty,
+        Extrapolation,
         GpOutput,
         GoalModel,
         Policy,
+        ModelInfo,
+        BandwidthPoint,
+        OutputHyperparameters,
+        ModelInfoReply,
         GeneralizeReply,
         TargetUpdate,
         ExecutionFeedback,

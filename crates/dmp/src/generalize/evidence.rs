@@ -139,7 +139,10 @@ mod tests {
             let geometry = QueryGeometry::new(&queries, &Metric::new(&queries, c).unwrap());
             let inside = geometry.measure(&[0.15, 0.3]);
             assert_eq!(inside.hull_distance, 0.0);
-            assert!((inside.nearest_distance - 0.5f64.sqrt()).abs() < 1e-9, "c = {c}");
+            assert!(
+                (inside.nearest_distance - 0.5f64.sqrt()).abs() < 1e-9,
+                "c = {c}"
+            );
             // One step beyond the x border (0.3 + 0.1) and half a step beyond the y border.
             let right = geometry.measure(&[0.4, 0.2]);
             assert!((right.hull_distance - 1.0).abs() < 1e-9, "{right:?}");

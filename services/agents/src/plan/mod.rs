@@ -383,6 +383,7 @@ pub fn prepare_cancellable(
         bandwidth: provenance.bandwidth.max(0.0),
         skip_variance: true,
         omit_goal_model: true,
+        ..Default::default()
     }))
     .map_err(Rejection::wire)?;
     options.variance = false;
