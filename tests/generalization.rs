@@ -37,13 +37,18 @@ async fn lab(name: &str) -> Lab {
     }
 }
 
-/// A 2-DOF minimum-jerk reach over a 1-D query q: goals (q, q^2 - 0.3), duration 1 + q.
+/// The goals of a reach to query q: smooth and curved in both DOFs.
+fn goals(q: f64) -> [f64; 2] {
+    [0.5 * (3.0 * q).sin(), q * q - 0.3]
+}
+
+/// A 2-DOF minimum-jerk reach over a 1-D query q to [`goals`] (+ `offset`), duration 1 + q.
 fn reach(q: f64, offset: f64) -> Example {
     let tau = 1.0 + q;
     let times: Vec<f64> = (0..=60).map(|j| j as f64 * tau / 60.0).collect();
     let mut positions = Vec::new();
     for &t in &times {
-        for g in [q + offset, q * q - 0.3 + offset] {
+        for g in goals(q).map(|g| g + offset) {
             positions.push(dmp::minimum_jerk(0.1, g, tau, t).0);
         }
     }
@@ -109,9 +114,20 @@ async fn unset_bandwidth_is_chosen_by_leave_one_out_and_an_explicit_one_wins() {
         .bandwidth_curve
         .iter()
         .filter(|p| p.unanswered == 0)
-        .min_by(|a, b| a.error.total_cmp(&b.error))
-        .unwrap();
-    assert_eq!(auto.bandwidth, best.c, "c is the curve's minimum");
+        .map(|p| p.error)
+        .fold(f64::INFINITY, f64::min);
+    let chosen = auto
+        .bandwidth_curve
+        .iter()
+        .find(|p| p.c == auto.bandwidth)
+        .expect("c is a candidate");
+    // The minimum, or the centre of the plateau of candidates tied with it (dmp's tie rule).
+    assert!(
+        chosen.unanswered == 0 && (chosen.error - best).abs() <= 1e-6 * best,
+        "c = {} has error {} against the minimum {best}",
+        chosen.c,
+        chosen.error
+    );
     let policy = lab
         .client
         .generalize(&request("auto", &[0.45], "a1"))
@@ -251,7 +267,7 @@ async fn extrapolation_policies_on_an_outside_query() {
 }
 
 /// The error estimate of `warn` is honest on a smooth library: the true goal of queries up to
-/// two grid steps outside lies within it (the examples' goals are q and q^2 - 0.3).
+/// two grid steps outside lies within it (the examples' goals are [`goals`]).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_warn_error_estimate_covers_the_true_goal_near_the_hull() {
     let lab = lab("estimate").await;
@@ -266,7 +282,7 @@ async fn the_warn_error_estimate_covers_the_true_goal_near_the_hull() {
             .await
             .unwrap();
         let x = p.provenance.unwrap().extrapolation.unwrap();
-        for (d, truth) in [q, q * q - 0.3].into_iter().enumerate() {
+        for (d, truth) in goals(q).into_iter().enumerate() {
             let error = (p.goal[d] - truth).abs();
             assert!(
                 error <= x.goal_error_estimate[d],
@@ -283,21 +299,22 @@ async fn the_warn_error_estimate_covers_the_true_goal_near_the_hull() {
 async fn repeated_demonstrations_are_kept_unless_the_task_rejects_them() {
     let lab = lab("repeats").await;
     let mut examples = line();
-    examples.push(reach(0.6, 0.02));
+    examples.push(reach(examples[4].query[0], 0.02));
     let keep = config(|c| c.bandwidth = 2.2);
     store(&lab.client, "keep", &keep, &examples).await;
     let info = lab.client.model_info("keep").await.unwrap();
     assert_eq!((info.examples, info.distinct_queries), (10, 9));
     let p = lab
         .client
-        .generalize(&request("keep", &[0.6], "k1"))
+        .generalize(&request("keep", &examples[4].query, "k1"))
         .await
         .unwrap();
     let used = &p.provenance.as_ref().unwrap().used;
     assert!(used.iter().any(|u| u.id == "d04") && used.iter().any(|u| u.id == "d09"));
+    let [g, _] = goals(examples[4].query[0]);
     assert!(
-        p.goal[0] > 0.6 - 1e-3 && p.goal[0] < 0.62 + 1e-3,
-        "{}",
+        p.goal[0] > g - 1e-3 && p.goal[0] < g + 0.02 + 1e-3,
+        "{} vs {g}",
         p.goal[0]
     );
 

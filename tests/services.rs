@@ -446,7 +446,8 @@ async fn generalizer_picks_up_a_library_change_and_the_library_survives_a_restar
             .await
             .unwrap();
         assert_eq!(p.provenance.unwrap().library_version, ack.version);
-        // Add the rest: the next query uses the new version.
+        // Add the rest: the queries move to the new version once the generalizer has rebuilt
+        // the model in the background (leave-one-out included; until then they get v1).
         let mut rest = reaching_batch("reach", &examples[30..]);
         for (k, d) in rest.demonstrations.iter_mut().enumerate() {
             d.id = format!("late{k:02}");
@@ -454,7 +455,7 @@ async fn generalizer_picks_up_a_library_change_and_the_library_survives_a_restar
         let ack2 = client.store(&rest).await.unwrap();
         assert!(ack2.version > ack.version);
         let mut seen = 0;
-        for _ in 0..50 {
+        for _ in 0..1500 {
             let p = client
                 .generalize(&request("reach", &[0.4, -0.1], "v2"))
                 .await

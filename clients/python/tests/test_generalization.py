@@ -19,13 +19,13 @@ from dmplab_client import (
 
 
 def reaches(queries, samples=40):
-    """2-DOF minimum-jerk reaches over a 1-D query q to goals (q, q^2 - 0.3)."""
+    """2-DOF minimum-jerk reaches over a 1-D query q to goals (0.5 sin 3q, q^2 - 0.3)."""
     times = np.linspace(0.0, 1.0, samples)
     s = times[:, None]
     shape = 10 * s**3 - 15 * s**4 + 6 * s**5
     out = []
     for k, q in enumerate(queries):
-        goal = np.array([q, q * q - 0.3])
+        goal = np.array([0.5 * np.sin(3 * q), q * q - 0.3])
         out.append(Demonstration.from_arrays(f"d{k:02d}", [q], times, shape * goal, dof_names=["a", "b"]))
     return out
 
@@ -67,7 +67,7 @@ def test_extrapolation_policy_and_uncertainty(client):
 
 
 def test_repeated_demonstrations(client):
-    demos = reaches(LINE + [0.6])
+    demos = reaches(LINE + [LINE[4]])
     client.store("py-repeats", demos, config=config(bandwidth=2.2))
     assert client.model_info("py-repeats").distinct_queries == 9
     with pytest.raises(DmplabError) as e:
