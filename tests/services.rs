@@ -334,7 +334,14 @@ async fn bad_input_gets_typed_errors_and_services_keep_serving() {
         code(&client.store(&ragged).await.unwrap_err()),
         ErrorCode::InvalidArgument
     );
-    let mut dup = reaching_batch("reach", &examples[0..1]);
+    // Repeated demonstrations are kept by default (tests/generalization.rs); a task that
+    // rejects them refuses a second demonstration at a stored query.
+    let mut strict = reaching_batch("strict", &examples[0..2]);
+    if let Some(c) = strict.config.as_mut() {
+        c.repeated_queries = v1::RepeatedQueries::Reject as i32;
+    }
+    client.store(&strict).await.unwrap();
+    let mut dup = reaching_batch("strict", &examples[0..1]);
     dup.demonstrations[0].id = "other".into();
     assert_eq!(
         code(&client.store(&dup).await.unwrap_err()),
