@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dmplab_client import Demonstration, DmplabError, ErrorCode, TaskConfig, new_request_id
+from dmplab_client import Demonstration, DmplabError, ErrorCode, RepeatedQueries, TaskConfig, new_request_id
 
 
 def minimum_jerk(y0, g, times, duration):
@@ -88,7 +88,10 @@ def test_put_demonstration_rejection_and_change_events(client):
     changes = client.subscribe_changes(task)
     rejections = client.subscribe_rejections(task)
     try:
-        client.store(task, [first], config=TaskConfig(kind="MOVEMENT_KIND_DISCRETE", n_basis=8))
+        # Repeated demonstrations are kept by default; this task rejects them, so a put at a
+        # stored query is refused on the rejection key.
+        config = TaskConfig(kind="MOVEMENT_KIND_DISCRETE", n_basis=8, repeated_queries=RepeatedQueries.REJECT)
+        client.store(task, [first], config=config)
         # TaskChanged is always protobuf: decoded by the client's protobuf decoder.
         ev = changes.recv(timeout=10)
         assert ev is not None and ev.task == task and ev.version >= 1

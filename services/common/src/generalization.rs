@@ -20,6 +20,12 @@ pub const DEFAULT_EXTRAPOLATION_MARGIN: f64 = 0.5;
 /// generalizer maps them to the robot models of `dmplab-robots`.
 pub const KINEMATICS_MODELS: [&str; 3] = ["hoap-reach", "cbi-arm", "pa10-throw"];
 
+/// Whether a hull distance lies beyond the margin; distances equal to it up to round-off (a
+/// query exactly half a grid step out computes as 0.5000000000000009) are not.
+fn beyond(hull_distance: f64, margin: f64) -> bool {
+    hull_distance > margin * (1.0 + 1e-9)
+}
+
 fn invalid(message: impl Into<String>, field: &str) -> v1::Error {
     error(ErrorCode::InvalidArgument, message, field)
 }
@@ -255,7 +261,7 @@ pub fn extrapolation(
 ) -> v1::Extrapolation {
     let policy = extrapolation_policy(config);
     let margin = extrapolation_margin(config);
-    let beyond_margin = outside.hull_distance > margin;
+    let beyond_margin = beyond(outside.hull_distance, margin);
     let (goal_error_estimate, timing_error_estimate) = g.map_or((Vec::new(), 0.0), |g| {
         let goal = sds(&g.goal_variance).iter().map(|s| 2.0 * s).collect();
         (goal, 2.0 * sd(g.timing_variance))
@@ -285,7 +291,7 @@ pub fn extrapolation(
 pub fn rejection(config: &v1::TaskConfig, outside: &Outside, ids: &[String]) -> Option<v1::Error> {
     let margin = extrapolation_margin(config);
     if extrapolation_policy(config) != v1::ExtrapolationPolicy::Reject
-        || outside.hull_distance <= margin
+        || !beyond(outside.hull_distance, margin)
     {
         return None;
     }
@@ -331,6 +337,10 @@ mod tests {
         let ids = ["a".to_string(), "b".to_string()];
         let reject = config(v1::ExtrapolationPolicy::Reject, 0.25);
         assert!(rejection(&reject, &outside(0.25), &ids).is_none());
+        assert!(
+            rejection(&reject, &outside(0.25 + 1e-15), &ids).is_none(),
+            "round-off"
+        );
         let e = rejection(&reject, &outside(0.3), &ids).unwrap();
         assert_eq!(e.code, ErrorCode::Extrapolation as i32);
         assert_eq!((e.hull_distance, e.margin), (0.3, 0.25));
