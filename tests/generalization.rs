@@ -370,3 +370,46 @@ async fn exact_noise_reproduces_a_training_goal_to_a_hundredth_of_a_degree() {
         assert!((u.effective_examples - mass * mass / squares).abs() < 1e-9);
     }
 }
+
+/// A task naming a kinematic model (the HOAP-3 seed) carries the goal's spread at the hand in
+/// metres, J diag(goal variances) J^T through that robot's Jacobian: symmetric 3 x 3 with
+/// hand_sd its sqrt(trace). A task without one carries none, and a request naming a model whose
+/// joints do not match the task's DOFs gets INVALID_ARGUMENT.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_hand_spread_is_in_metres_through_the_tasks_kinematics() {
+    let lab = lab("hand").await;
+    let hoap = seed::hoap_reach().unwrap();
+    let ack = lab.client.store(&hoap.batch()).await.unwrap();
+    assert!(ack.version > 0);
+    let query = [0.15, -0.1, -0.05];
+    let p = lab
+        .client
+        .generalize(&request(hoap.task, &query, "h1"))
+        .await
+        .unwrap();
+    let u = p.provenance.unwrap().uncertainty.unwrap();
+    let c = &u.hand_covariance;
+    assert_eq!(c.len(), 9);
+    for (r, k) in [(0, 1), (0, 2), (1, 2)] {
+        assert_eq!(c[3 * r + k], c[3 * k + r], "symmetric");
+    }
+    assert!(u.hand_sd > 0.0);
+    assert!((u.hand_sd - (c[0] + c[4] + c[8]).sqrt()).abs() < 1e-15);
+
+    store(&lab.client, "line", &config(|c| c.bandwidth = 2.2), &line()).await;
+    let p = lab
+        .client
+        .generalize(&request("line", &[0.45], "h2"))
+        .await
+        .unwrap();
+    let u = p.provenance.unwrap().uncertainty.unwrap();
+    assert!(u.hand_covariance.is_empty() && u.hand_sd == 0.0);
+    let mut asking = request("line", &[0.45], "h3");
+    asking.options = Some(v1::QueryOptions {
+        kinematics: "hoap-reach".into(),
+        ..Default::default()
+    });
+    let e = lab.client.generalize(&asking).await.unwrap_err();
+    assert_eq!(code(&e), ErrorCode::InvalidArgument);
+    assert_eq!(e.field, "options.kinematics");
+}

@@ -96,6 +96,14 @@ impl TaskModel {
             other => other,
         }
         .map_err(|e| convert::from_dmp(&e, "", &ids))?;
+        if let Some(model) = kinematic_model(&config.kinematics, "config.kinematics")? {
+            check_kinematic_dofs(
+                &*model,
+                &config.kinematics,
+                library.dofs(),
+                "config.kinematics",
+            )?;
+        }
         let goal_model = convert::goal_model(&library);
         let geometry = QueryGeometry::of(&library);
         let info = generalization::model_info(
@@ -173,17 +181,8 @@ impl TaskModel {
         };
         let hand = kinematic_model(name, "options.kinematics")?
             .map(|model| {
-                if model.dof() != self.library.dofs() {
-                    return Err(error(
-                        ErrorCode::InvalidArgument,
-                        format!(
-                            "kinematic model {name:?} has {} joints, the task {} DOFs",
-                            model.dof(),
-                            self.library.dofs()
-                        ),
-                        "options.kinematics",
-                    ));
-                }
+                // The task's own model was checked when the model was built.
+                check_kinematic_dofs(&*model, name, self.library.dofs(), "options.kinematics")?;
                 let goal = match &generalized.policy {
                     dmp::Policy::Discrete(d) => d.goal(),
                     dmp::Policy::Periodic(p) => p.goal(),
@@ -225,6 +224,26 @@ pub fn kinematic_model(name: &str, field: &str) -> Result<Option<Box<dyn Kinemat
         "pa10-throw" => Some(Box::new(models::ThrowingChain::new())),
         _ => None,
     })
+}
+
+/// A kinematic model must have one joint per DOF of the task.
+fn check_kinematic_dofs(
+    model: &dyn Kinematics,
+    name: &str,
+    dofs: usize,
+    field: &str,
+) -> Result<(), v1::Error> {
+    if model.dof() == dofs {
+        return Ok(());
+    }
+    Err(error(
+        ErrorCode::InvalidArgument,
+        format!(
+            "kinematic model {name:?} has {} joints, the task {dofs} DOFs",
+            model.dof()
+        ),
+        field,
+    ))
 }
 
 /// A failed rebuild is retried by a query no sooner than this (a change event retries at once).
