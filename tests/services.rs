@@ -60,8 +60,15 @@ async fn end_to_end_policy_equals_in_process_generalization() {
         .unwrap();
     assert_eq!(ack.ids.len(), 45);
 
-    // The same data generalized in process.
-    let local = TaskLibrary::new(examples.clone(), dmp::LibraryConfig::discrete(30)).unwrap();
+    // The same data generalized in process, under the configuration the task was stored with
+    // (the reaching seed's: exact GPR noise, c chosen by leave-one-out).
+    let stored = convert::resolve_config(
+        reaching_batch("reach", &examples).config.as_ref(),
+        v1::MovementKind::Discrete,
+    )
+    .unwrap();
+    let local =
+        TaskLibrary::new(examples.clone(), convert::library_config(&stored).unwrap()).unwrap();
     let q = [0.37, -0.13];
     let expected = local.generalize(&q, &QueryOptions::default()).unwrap();
     let Policy::Discrete(expected) = expected.policy else {
@@ -327,7 +334,14 @@ async fn bad_input_gets_typed_errors_and_services_keep_serving() {
         code(&client.store(&ragged).await.unwrap_err()),
         ErrorCode::InvalidArgument
     );
-    let mut dup = reaching_batch("reach", &examples[0..1]);
+    // Repeated demonstrations are kept by default (tests/generalization.rs); a task that
+    // rejects them refuses a second demonstration at a stored query.
+    let mut strict = reaching_batch("strict", &examples[0..2]);
+    if let Some(c) = strict.config.as_mut() {
+        c.repeated_queries = v1::RepeatedQueries::Reject as i32;
+    }
+    client.store(&strict).await.unwrap();
+    let mut dup = reaching_batch("strict", &examples[0..1]);
     dup.demonstrations[0].id = "other".into();
     assert_eq!(
         code(&client.store(&dup).await.unwrap_err()),
@@ -439,7 +453,8 @@ async fn generalizer_picks_up_a_library_change_and_the_library_survives_a_restar
             .await
             .unwrap();
         assert_eq!(p.provenance.unwrap().library_version, ack.version);
-        // Add the rest: the next query uses the new version.
+        // Add the rest: the queries move to the new version once the generalizer has rebuilt
+        // the model in the background (leave-one-out included; until then they get v1).
         let mut rest = reaching_batch("reach", &examples[30..]);
         for (k, d) in rest.demonstrations.iter_mut().enumerate() {
             d.id = format!("late{k:02}");
@@ -447,7 +462,7 @@ async fn generalizer_picks_up_a_library_change_and_the_library_survives_a_restar
         let ack2 = client.store(&rest).await.unwrap();
         assert!(ack2.version > ack.version);
         let mut seen = 0;
-        for _ in 0..50 {
+        for _ in 0..1500 {
             let p = client
                 .generalize(&request("reach", &[0.4, -0.1], "v2"))
                 .await

@@ -117,9 +117,11 @@ pub async fn serve_with_limits(
     {
         let shared = shared.clone();
         tasks.push(
-            follow_changes(&session, move |event| shared.cache.on_change(&event))
-                .await
-                .map_err(z)?,
+            follow_changes(&session, move |event| {
+                shared.cache.on_change(&event, &shared.client)
+            })
+            .await
+            .map_err(z)?,
         );
     }
 
@@ -157,6 +159,20 @@ pub async fn serve_with_limits(
             while let Ok(query) = queryable.recv_async().await {
                 let shared = shared_gets.clone();
                 tokio::spawn(async move { shared.on_get(query).await });
+            }
+        }));
+    }
+
+    let model_info = session
+        .declare_queryable(keys::generalizer_model("*"))
+        .await
+        .map_err(z)?;
+    {
+        let shared = shared.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Ok(query) = model_info.recv_async().await {
+                let shared = shared.clone();
+                tokio::spawn(async move { shared.on_model_info(query).await });
             }
         }));
     }
@@ -336,6 +352,38 @@ impl Shared {
             .await;
     }
 
+    /// A get on `dmplab/generalizer/<task>/model`: how the task's model was built (built first
+    /// if needed), answered by the replica the request's route names.
+    async fn on_model_info(&self, query: zenoh::query::Query) {
+        let key = query.key_expr().as_str().to_string();
+        let task = keys::chunk(&key, 2).unwrap_or_default().to_string();
+        if !self.replicas.wins(&route_key(&task, "model-info")) {
+            return;
+        }
+        let format = payload::reply_format(&query);
+        let result = match keys::check_id("task", &task) {
+            Err(e) => Err(error(ErrorCode::InvalidArgument, e.to_string(), "task")),
+            Ok(()) => self
+                .cache
+                .get(&self.client, &task)
+                .await
+                .map(|m| m.info.clone()),
+        };
+        let reply = v1::ModelInfoReply {
+            result: Some(match result {
+                Ok(info) => v1::model_info_reply::Result::Info(info),
+                Err(e) => v1::model_info_reply::Result::Error(e),
+            }),
+        };
+        if let Err(e) = query
+            .reply(query.key_expr().clone(), encode(format, &reply))
+            .encoding(payload::encoding(format))
+            .await
+        {
+            warn!(key, error = %e, "reply failed");
+        }
+    }
+
     /// `dead` left: answer the put requests it had not answered that now fall to this replica.
     async fn take_over(self: Arc<Self>, dead: &str) {
         // Answers `dead` sent just before it went may still be on their way.
@@ -427,11 +475,18 @@ impl Shared {
         let instance = self.instance.clone();
         let task = task.to_string();
         let inline = model.ids.len() <= INLINE_MAX_EXAMPLES;
+        let kinematics = request
+            .options
+            .as_ref()
+            .map(|o| o.kinematics.clone())
+            .unwrap_or_default();
         let work = move || -> Result<v1::Policy, v1::Error> {
             let started = Instant::now();
+            // The task's extrapolation policy first: `reject` refuses before any work.
+            let outside = model.outside(&request.query)?;
             let generalized = model.generalize(&request.query, &options)?;
             let compute_time_us = started.elapsed().as_secs_f64() * 1e6;
-            Ok(convert::policy_to_wire(
+            let mut policy = convert::policy_to_wire(
                 &generalized,
                 PolicyContext {
                     task: &task,
@@ -443,12 +498,14 @@ impl Shared {
                     dof_names: &model.config.dof_names,
                     extra_names: &model.config.extra_names,
                     variant: convert::variant(request.options.as_ref()),
-                    bandwidth: options.bandwidth.unwrap_or(model.config.bandwidth),
+                    bandwidth: options.bandwidth.unwrap_or(model.bandwidth()),
                     compute_time_us,
                     generalizer: &instance,
                     goal_model: include_goal_model.then(|| model.goal_model.clone()),
                 },
-            ))
+            );
+            model.annotate(&mut policy, &generalized, &outside, &kinematics)?;
+            Ok(policy)
         };
         // A query of a small library costs tens of microseconds: answering it on the async
         // worker saves two thread hand-offs (a large share of the round trip on a busy host).
