@@ -47,6 +47,7 @@ pub use primitive::phase::{DiscretePhase, PeriodicPhase, wrap_angle};
 
 pub use regression::gpr::{
     Gp, GpFitOptions, GpHyper, GpMean, GpMeanOutput, MultiGp, NoiseModel, Prediction,
+    VarianceCalibration,
 };
 pub use regression::lwr::{
     COORDINATE_TOLERANCE, GoalReading, LocalModel, Metric, coordinate_spacing, query_scales,

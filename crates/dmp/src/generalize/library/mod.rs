@@ -205,10 +205,18 @@ pub struct Generalized {
     pub policy: Policy,
     /// GPR means of the extra outputs, in the order of the examples' `extras`.
     pub extras: Vec<f64>,
-    /// GPR predictive variances: one per goal DOF.
+    /// GPR predictive variances of the goal a demonstration at q would have, one per goal
+    /// DOF: the latent variance (the formula under eq 36) plus the fitted noise variance
+    /// `sigma_n^2` of eq (35), both times [`crate::Gp::variance_scale`]. With noisy examples
+    /// (queries measured by vision, say) the noise is part of the error of a generalized goal,
+    /// and a band without it is too narrow: `dmplab_repro`'s calibration study measures 61 %
+    /// coverage of the 2-sigma band at in-between queries without it and 94 % with it. With
+    /// [`crate::NoiseModel::Exact`] the noise term is at its floor. NaN when
+    /// [`QueryOptions::variance`] is off.
     pub goal_variance: Vec<f64>,
-    /// GPR predictive variance of tau (discrete) or Omega (periodic).
+    /// The same for tau (discrete) or Omega (periodic).
     pub timing_variance: f64,
+    /// The same for the extra outputs.
     pub extras_variance: Vec<f64>,
     /// Examples inside the kernel support and their kernel weights K(d(q, q_k)).
     pub used: Vec<(usize, f64)>,
@@ -532,10 +540,15 @@ impl TaskLibrary {
         })
     }
 
-    /// GPR means (and variances, or NaN) of every output.
+    /// GPR means (and variances of a new demonstration's outputs, latent plus noise, or NaN) of
+    /// every output.
     fn predict_outputs(&self, q: &[f64], variance: bool) -> Result<Vec<Prediction>> {
         if variance {
-            return self.gp.predict(q);
+            let mut predictions = self.gp.predict(q)?;
+            for (p, gp) in predictions.iter_mut().zip(self.gp.outputs()) {
+                p.variance += gp.variance_scale() * (gp.noise_variance() + gp.jitter());
+            }
+            return Ok(predictions);
         }
         let mut means = vec![0.0; self.gp.len()];
         self.gp.predict_mean_into(q, &mut means)?;

@@ -614,3 +614,62 @@ fn repeated_demonstrations_are_weighed_and_averaged() {
         })
     ));
 }
+
+/// Goals measured with noise: the reported goal variance is that of a new demonstration (the
+/// latent variance plus the fitted noise), so at a training query the band is at least the
+/// noise wide, while the latent variance alone is far smaller there; with the leave-one-out
+/// calibration every variance is scaled by the GP's reported factor and the mean is unchanged.
+#[test]
+fn reported_goal_variance_includes_the_fitted_noise() {
+    // Goals of DOF 0 off by +-0.01 alternately: scatter the smooth map cannot explain.
+    let examples: Vec<Example> = (0..9)
+        .map(|k| {
+            let mut e = reach_example(0.2 + 0.1 * k as f64, 0.01);
+            let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+            let dofs = e.trajectory.dofs();
+            let times = e.trajectory.times().to_vec();
+            let (mut p, mut v, mut a) = (vec![], vec![], vec![]);
+            for j in 0..times.len() {
+                let s = minimum_jerk(0.0, 0.01 * sign, e.trajectory.duration(), times[j]);
+                for d in 0..dofs {
+                    let (dp, dv, da) = if d == 0 { s } else { (0.0, 0.0, 0.0) };
+                    p.push(e.trajectory.position(j)[d] + dp);
+                    v.push(e.trajectory.velocity(j)[d] + dv);
+                    a.push(e.trajectory.acceleration(j)[d] + da);
+                }
+            }
+            e.trajectory = Trajectory::new(times, dofs, p, v, a).unwrap();
+            e
+        })
+        .collect();
+    let lib = TaskLibrary::new(examples.clone(), LibraryConfig::discrete(20)).unwrap();
+    let q = examples[4].query.clone();
+    let answer = lib.generalize(&q, &QueryOptions::default()).unwrap();
+    let gp = &lib.gp().outputs()[0];
+    let noise = gp.noise_variance();
+    let latent = gp.predict(&q).unwrap().variance;
+    assert!(noise.sqrt() > 3e-3, "fitted noise sd {}", noise.sqrt());
+    assert!(latent < noise, "latent {latent} vs noise {noise}");
+    assert!(
+        (answer.goal_variance[0] - (latent + noise + gp.jitter())).abs() <= 1e-12 * noise,
+        "{} vs {latent} + {noise}",
+        answer.goal_variance[0]
+    );
+
+    let mut config = LibraryConfig::discrete(20);
+    config.gp.variance_calibration = crate::regression::gpr::VarianceCalibration::LeaveOneOut;
+    let calibrated = TaskLibrary::new(examples, config).unwrap();
+    let scaled = calibrated.generalize(&q, &QueryOptions::default()).unwrap();
+    let scale = calibrated.gp().outputs()[0].variance_scale();
+    assert!(
+        scale.is_finite() && scale > 0.0 && scale != 1.0,
+        "scale {scale}"
+    );
+    assert!(
+        (scaled.goal_variance[0] - scale * answer.goal_variance[0]).abs() <= 1e-9 * scale * noise
+    );
+    assert_eq!(
+        discrete(&scaled.policy).goal(),
+        discrete(&answer.policy).goal()
+    );
+}

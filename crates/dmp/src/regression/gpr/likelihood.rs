@@ -53,6 +53,29 @@ pub enum NoiseModel {
     Exact,
 }
 
+/// How the predictive variances are scaled after the fit.
+///
+/// # Why
+/// ML-II picks the hyperparameters that make the training outputs likely, not the ones whose
+/// variances match the errors at new queries. On smooth noise-free outputs from a handful of
+/// examples (the robots' 5 x 5 teaching grids) it picks long length scales and reports bands
+/// that the actual error leaves at a third of the queries between the examples, and the fitted
+/// noise of a noisy library is not part of the latent variance at all. The leave-one-out
+/// residuals measure what the variance should be, from the examples alone: with
+/// `r_i = y_i - mu_{-i}` and `s_i^2` the leave-one-out predictive variance of output i
+/// (Rasmussen & Williams eqs 5.10-5.12, closed form), a calibrated model has
+/// `mean(r_i^2 / s_i^2) = 1`. Scaling `sigma_f^2` and `sigma_n^2` together by that mean leaves
+/// the posterior mean unchanged and multiplies every predictive variance by it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum VarianceCalibration {
+    /// The variances of the ML-II hyperparameters as they are.
+    #[default]
+    Off,
+    /// Every predictive variance multiplied by the mean squared leave-one-out z-score of the
+    /// training outputs ([`Gp::variance_scale`](crate::Gp::variance_scale)).
+    LeaveOneOut,
+}
+
 /// Options of the ML-II hyperparameter search ([`Gp::fit`](crate::Gp::fit)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GpFitOptions {
@@ -79,6 +102,8 @@ pub struct GpFitOptions {
     /// [`NoiseModel::Exact`] the noise stays at the floor and the mean at a repeated query is
     /// the repeats' average (the small-noise limit).
     pub allow_repeated_queries: bool,
+    /// Scaling of the predictive variances after the fit ([`VarianceCalibration`]).
+    pub variance_calibration: VarianceCalibration,
 }
 
 impl Default for GpFitOptions {
@@ -90,6 +115,7 @@ impl Default for GpFitOptions {
             min_noise_sd_rel: 1e-6,
             noise: NoiseModel::Fitted,
             allow_repeated_queries: false,
+            variance_calibration: VarianceCalibration::Off,
         }
     }
 }

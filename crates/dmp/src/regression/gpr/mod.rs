@@ -55,6 +55,6 @@ mod model;
 mod tests;
 
 pub use kernel::GpHyper;
-pub use likelihood::{GpFitOptions, NoiseModel};
+pub use likelihood::{GpFitOptions, NoiseModel, VarianceCalibration};
 pub use mean::{GpMean, GpMeanOutput};
 pub use model::{Gp, MultiGp, Prediction};

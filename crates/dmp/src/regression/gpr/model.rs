@@ -9,7 +9,7 @@ use super::data::{Outputs, QueryData};
 use super::kernel::{
     GpHyper, KernelParams, covariance, factor_with_jitter, posterior_mean, scaled_sq_dist,
 };
-use super::likelihood::{GpFitOptions, LN_2PI, optimize_hyper};
+use super::likelihood::{GpFitOptions, LN_2PI, VarianceCalibration, optimize_hyper};
 use crate::error::{Error, Result, check_finite, check_len};
 
 /// Predictive distribution of one output at one query.
@@ -20,7 +20,7 @@ pub struct Prediction {
     /// Predictive variance of the latent function (the formula under eq (36)), in squared output
     /// units. It does **not** include the observation noise; add [`Gp::noise_variance`] for the
     /// variance of a new noisy observation. Rounding can make the formula slightly negative at
-    /// training points; such values are clamped to 0.
+    /// training points; such values are clamped to 0. Multiplied by [`Gp::variance_scale`].
     pub variance: f64,
 }
 
@@ -48,6 +48,8 @@ pub struct Gp {
     /// `1 / L[j, j]`: the substitution multiplies by it.
     l_inv_diag: Vec<f64>,
     lml: f64,
+    /// Factor on every predictive variance ([`VarianceCalibration`]; 1 when off).
+    variance_scale: f64,
 }
 
 impl std::fmt::Debug for Gp {
@@ -60,6 +62,7 @@ impl std::fmt::Debug for Gp {
             .field("hyper", &self.hyper)
             .field("jitter", &self.jitter)
             .field("log_marginal_likelihood", &self.lml)
+            .field("variance_scale", &self.variance_scale)
             .finish_non_exhaustive()
     }
 }
@@ -97,7 +100,36 @@ impl Gp {
     fn fit_validated(data: &QueryData, y: &[f64], opts: &GpFitOptions) -> Result<Gp> {
         let out = Outputs::new(y, data.len())?;
         let hyper = optimize_hyper(data, &out, opts)?;
-        Self::build(data, &out, hyper)
+        let mut gp = Self::build(data, &out, hyper)?;
+        if opts.variance_calibration == VarianceCalibration::LeaveOneOut {
+            gp.variance_scale = gp.leave_one_out_mean_square_z();
+        }
+        Ok(gp)
+    }
+
+    /// `mean_i r_i^2 / s_i^2` over the training outputs, with the leave-one-out residual
+    /// `r_i = z_i / [K_y^{-1}]_ii` and variance `s_i^2 = 1 / [K_y^{-1}]_ii` (Rasmussen &
+    /// Williams eqs 5.10-5.12), i.e. `mean_i z_i^2 / [K_y^{-1}]_ii`. 1 for a single point (no
+    /// residual to learn from) or when the result is not a positive finite number.
+    fn leave_one_out_mean_square_z(&self) -> f64 {
+        let m = self.len();
+        if m < 2 {
+            return 1.0;
+        }
+        let mut unit = vec![0.0; m];
+        let mut sum = 0.0;
+        for (i, zi) in self.z.iter().enumerate() {
+            unit.iter_mut().for_each(|u| *u = 0.0);
+            unit[i] = 1.0;
+            let kinv_ii = latent_vtv(&[self], &mut unit)[0];
+            sum += zi * zi / kinv_ii;
+        }
+        let scale = sum / m as f64;
+        if scale.is_finite() && scale > 0.0 {
+            scale
+        } else {
+            1.0
+        }
     }
 
     /// Factors `K(Q, Q) + sigma_n^2 I` (with jitter if needed) and precomputes `z` of eq (16).
@@ -129,6 +161,7 @@ impl Gp {
             l_cols,
             l_inv_diag,
             lml,
+            variance_scale: 1.0,
         })
     }
 
@@ -172,7 +205,7 @@ impl Gp {
         let vtv = latent_vtv(&[self], &mut kstar)[0];
         Ok(Prediction {
             mean,
-            variance: (self.params.signal_var - vtv).max(0.0),
+            variance: self.variance_scale * (self.params.signal_var - vtv).max(0.0),
         })
     }
 
@@ -274,6 +307,15 @@ impl Gp {
     #[must_use]
     pub fn noise_variance(&self) -> f64 {
         self.params.noise_var
+    }
+
+    /// The factor on every predictive variance: the mean squared leave-one-out z-score of the
+    /// training outputs with [`VarianceCalibration::LeaveOneOut`], 1 otherwise (and for GPs
+    /// built with [`Gp::with_hyper`]). Equivalent to `sigma_f^2` and `sigma_n^2` multiplied by
+    /// it ([`Gp::noise_variance`] reports the unscaled `sigma_n^2`); the mean is unaffected.
+    #[must_use]
+    pub fn variance_scale(&self) -> f64 {
+        self.variance_scale
     }
 
     /// Extra diagonal term that was needed to factor the covariance (0 unless the matrix was
@@ -407,7 +449,7 @@ impl MultiGp {
             .zip(means.into_iter().zip(vtv))
             .map(|(gp, (mean, vtv))| Prediction {
                 mean,
-                variance: (gp.params.signal_var - vtv).max(0.0),
+                variance: gp.variance_scale * (gp.params.signal_var - vtv).max(0.0),
             })
             .collect())
     }

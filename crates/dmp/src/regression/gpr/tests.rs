@@ -577,3 +577,43 @@ fn repeated_queries_are_noisy_observations_of_one_value() {
         );
     }
 }
+
+/// The leave-one-out variance scale is what it says: the mean over the training points of
+/// `(y_i - mu_{-i})^2 / s_{-i}^2`, where `mu_{-i}` and `s_{-i}^2` (latent plus noise) come from
+/// the GP rebuilt without point i under the same hyperparameters; every predictive variance is
+/// multiplied by it and the means are those of the uncalibrated fit.
+#[test]
+fn leave_one_out_variance_scale_is_the_mean_squared_held_out_z_score() {
+    let (q, y) = random_data(30, 5);
+    let plain = Gp::fit(&q, &y, &GpFitOptions::default()).unwrap();
+    let opts = GpFitOptions {
+        variance_calibration: VarianceCalibration::LeaveOneOut,
+        ..GpFitOptions::default()
+    };
+    let gp = Gp::fit(&q, &y, &opts).unwrap();
+    assert_eq!(plain.variance_scale(), 1.0);
+    let mut z2 = 0.0;
+    for i in 0..q.len() {
+        let (qs, ys): (Vec<Vec<f64>>, Vec<f64>) = q
+            .iter()
+            .zip(&y)
+            .enumerate()
+            .filter(|(k, _)| *k != i)
+            .map(|(_, (a, b))| (a.clone(), *b))
+            .unzip();
+        let held = Gp::with_hyper(&qs, &ys, plain.hyper().clone()).unwrap();
+        let p = held.predict(&q[i]).unwrap();
+        z2 += (y[i] - p.mean).powi(2) / (p.variance + held.noise_variance());
+    }
+    let expected = z2 / q.len() as f64;
+    let scale = gp.variance_scale();
+    // The closed form keeps the output mean of all points (a negligible difference).
+    assert!(
+        (scale / expected - 1.0).abs() < 0.05,
+        "scale {scale} vs refitted {expected}"
+    );
+    let probe = [0.33, -0.41];
+    let (a, b) = (plain.predict(&probe).unwrap(), gp.predict(&probe).unwrap());
+    assert_eq!(a.mean, b.mean);
+    assert!((b.variance - scale * a.variance).abs() <= 1e-12 * b.variance.max(1e-300));
+}
