@@ -9,7 +9,8 @@ use std::sync::Mutex;
 
 #[derive(Args)]
 pub struct ReproArgs {
-    /// reaching | single-dmp | throwing | bandwidth | periodic | one-shot | all
+    /// reaching | single-dmp | throwing | bandwidth | periodic | one-shot | defaults | calibration |
+    /// auto-bandwidth | all
     experiment: String,
     /// Print one JSON object on stdout instead of the tables.
     #[arg(long)]

@@ -28,7 +28,10 @@ pub mod validation;
 
 pub use error::{ReproError, Result};
 pub use eval::{Progress, Silent};
-pub use experiments::{bandwidth, one_shot, periodic, reaching, single_dmp, throwing};
+pub use experiments::{
+    auto_bandwidth, bandwidth, calibration, defaults, one_shot, periodic, reaching, single_dmp,
+    throwing,
+};
 pub use report::{Area, Cell, CellFilter, Method, Report};
 
 use std::path::PathBuf;
@@ -88,17 +91,23 @@ pub enum Experiment {
     Bandwidth,
     Periodic,
     OneShot,
+    Defaults,
+    Calibration,
+    AutoBandwidth,
 }
 
 impl Experiment {
     /// Every experiment, in the order of `dmplab repro all`.
-    pub const ALL: [Experiment; 6] = [
+    pub const ALL: [Experiment; 9] = [
         Experiment::Reaching,
         Experiment::SingleDmp,
         Experiment::Throwing,
         Experiment::Bandwidth,
         Experiment::Periodic,
         Experiment::OneShot,
+        Experiment::Defaults,
+        Experiment::Calibration,
+        Experiment::AutoBandwidth,
     ];
 
     pub fn name(self) -> &'static str {
@@ -109,6 +118,9 @@ impl Experiment {
             Experiment::Bandwidth => "bandwidth",
             Experiment::Periodic => "periodic",
             Experiment::OneShot => "one-shot",
+            Experiment::Defaults => "defaults",
+            Experiment::Calibration => "calibration",
+            Experiment::AutoBandwidth => "auto-bandwidth",
         }
     }
 
@@ -125,6 +137,9 @@ impl Experiment {
             Experiment::Bandwidth => bandwidth::run(settings, progress),
             Experiment::Periodic => periodic::run(settings, progress),
             Experiment::OneShot => one_shot::run(settings, progress),
+            Experiment::Defaults => defaults::run(settings, progress),
+            Experiment::Calibration => calibration::run(settings, progress),
+            Experiment::AutoBandwidth => auto_bandwidth::run(settings, progress),
         }?;
         let mut report = outcome.report;
         if let Some(dir) = &settings.out_dir {

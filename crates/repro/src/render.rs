@@ -48,6 +48,7 @@ pub fn human(report: &Report) -> String {
         "bandwidth",
         "periodic",
         "one-shot",
+        "defaults",
     ] {
         if cells_of(report, exp).next().is_none() {
             continue;
@@ -58,6 +59,7 @@ pub fn human(report: &Report) -> String {
             "throwing" => throwing(&mut out, report),
             "bandwidth" => bandwidth(&mut out, report),
             "periodic" => periodic(&mut out, report),
+            "defaults" => defaults(&mut out, report),
             _ => one_shot(&mut out, report),
         }
     }
@@ -147,51 +149,81 @@ fn single_dmp(out: &mut String, report: &Report) {
 }
 
 fn throwing(out: &mut String, report: &Report) {
-    let mut grids: Vec<f64> = cells_of(report, "throwing")
+    for v in Variant::ALL {
+        let title = format!(
+            "TABLE III  Errors in the synthesized ball throws (distance from the target, cm) - variant {}  [ours (paper)]",
+            v.name()
+        );
+        throwing_table(out, report, "throwing", v, &title);
+    }
+}
+
+/// Table III of `experiment`'s cells of variant `v`, every grid present.
+fn throwing_table(out: &mut String, report: &Report, experiment: &str, v: Variant, title: &str) {
+    let mut grids: Vec<f64> = cells_of(report, experiment)
+        .filter(|c| c.metric.starts_with("throw_"))
         .filter_map(|c| c.grid_cm)
         .collect();
     grids.sort_by(|a, b| b.total_cmp(a));
     grids.dedup();
-    for v in Variant::ALL {
-        let _ = writeln!(
-            out,
-            "TABLE III  Errors in the synthesized ball throws (distance from the target, cm) - variant {}  [ours (paper)]",
-            v.name()
-        );
-        let _ = writeln!(
-            out,
-            "{:<16}{:^34}{:^34}{:>12}",
-            "", "Adams-Bashforth-Moulton", "Euler", "Grid (cm)"
-        );
-        let _ = writeln!(
-            out,
-            "{:<16}{:>17}{:>17}{:>17}{:>17}",
-            "Training area", "Full", "Inner", "Full", "Inner"
-        );
-        for &g in &grids {
-            for (label, metric) in [
-                ("Average error", "throw_avg_cm"),
-                ("Max. error", "throw_max_cm"),
-            ] {
-                let _ = write!(out, "{label:<16}");
-                for m in [Method::Abm, Method::Euler] {
-                    for area in Area::BOTH {
-                        let f = CellFilter {
-                            experiment: Some("throwing".into()),
-                            area: Some(area),
-                            integrator: Some(m),
-                            grid_cm: Some(g),
-                            variant: Some(v),
-                            ..CellFilter::default()
-                        };
-                        let _ = write!(out, "{:>17}", cell_text(find(report, metric, f)));
-                    }
+    let _ = writeln!(out, "{title}");
+    let _ = writeln!(
+        out,
+        "{:<16}{:^34}{:^34}{:>12}",
+        "", "Adams-Bashforth-Moulton", "Euler", "Grid (cm)"
+    );
+    let _ = writeln!(
+        out,
+        "{:<16}{:>17}{:>17}{:>17}{:>17}",
+        "Training area", "Full", "Inner", "Full", "Inner"
+    );
+    for &g in &grids {
+        for (label, metric) in [
+            ("Average error", "throw_avg_cm"),
+            ("Max. error", "throw_max_cm"),
+        ] {
+            let _ = write!(out, "{label:<16}");
+            for m in [Method::Abm, Method::Euler] {
+                for area in Area::BOTH {
+                    let f = CellFilter {
+                        experiment: Some(experiment.into()),
+                        area: Some(area),
+                        integrator: Some(m),
+                        grid_cm: Some(g),
+                        variant: Some(v),
+                        ..CellFilter::default()
+                    };
+                    let _ = write!(out, "{:>17}", cell_text(find(report, metric, f)));
                 }
-                let _ = writeln!(out, "{:>12}", format!("{g}x{g}"));
             }
+            let _ = writeln!(out, "{:>12}", format!("{g}x{g}"));
         }
-        let _ = writeln!(out);
     }
+    let _ = writeln!(out);
+}
+
+/// Tables I and III of the library defaults (`dmplab repro defaults`).
+fn defaults(out: &mut String, report: &Report) {
+    let v = crate::experiments::defaults::VARIANT;
+    let _ = writeln!(
+        out,
+        "TABLE I  Reaching, library defaults (c by leave-one-out, exact GPR noise, variant {})  [ours (paper)]",
+        v.name()
+    );
+    reaching_table(
+        out,
+        report,
+        "defaults",
+        CellFilter {
+            variant: Some(v),
+            ..CellFilter::default()
+        },
+    );
+    let title = format!(
+        "TABLE III  Throwing, library defaults (c by leave-one-out per grid, exact GPR noise, variant {})  [ours (paper)]",
+        v.name()
+    );
+    throwing_table(out, report, "defaults", v, &title);
 }
 
 fn bandwidth(out: &mut String, report: &Report) {

@@ -4,12 +4,17 @@
 //! queries, [`crate::validation`]), on the seeded reaching and throwing grids and on a
 //! scattered reaching library.
 //!
-//! Not a `dmplab repro` experiment (it reproduces nothing of the paper); its numbers are in the
-//! test below and in the report of the change that added automatic bandwidths.
+//! It reproduces nothing of the paper (which chose c by the validation set only): `dmplab repro
+//! auto-bandwidth` prints the table of docs/reproduction.md ("Automatic bandwidth"), and the
+//! test below asserts the 10 % bound.
 
+use super::Outcome;
 use super::reaching::Reaching;
 use super::throwing::Throwing;
+use crate::Settings;
 use crate::error::Result;
+use crate::eval::{DEG, Progress};
+use crate::report::{Cell, Report};
 use crate::validation::{ValidationItem, trajectory_curve};
 use dmp::{AutoBandwidth, Example, LibraryConfig, QueryHull, TaskLibrary, leave_one_out_curve};
 
@@ -134,10 +139,60 @@ pub fn seeded_comparison(candidates: &[f64]) -> Result<Vec<AutoVsFixed>> {
     Ok(rows)
 }
 
+/// Runs the comparison over the settings' candidates ([`Settings::candidates`]).
+pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
+    progress.start("auto-bandwidth", 1);
+    let rows = seeded_comparison(&settings.candidates())?;
+    progress.finish();
+    let mut cells = vec![];
+    for r in &rows {
+        for (metric, value) in [
+            ("examples", r.examples as f64),
+            ("validation_items", r.validation_items as f64),
+            ("auto_c", r.auto_c),
+            ("auto_error_deg", r.auto_error * DEG),
+            ("best_c", r.best_c),
+            ("best_error_deg", r.best_error * DEG),
+            ("ratio", r.ratio()),
+        ] {
+            cells.push(Cell::new("auto-bandwidth", metric, None, value).study(&r.library));
+        }
+    }
+    let report = Report {
+        experiment: "auto-bandwidth".into(),
+        settings: serde_json::json!({
+            "auto": "leave-one-out over the examples, 49 geometric candidates 0.4..5 (AutoBandwidth::default)",
+            "fixed_candidates": settings.candidates(),
+            "error": "eq 18 (deg) at the in-between queries inside the hull of the example queries, own goal, ABM",
+        }),
+        cells,
+        figures: vec![],
+        notes: rows.iter().map(describe).collect(),
+    };
+    Ok(Outcome {
+        report,
+        figures: vec![],
+    })
+}
+
+/// One line per library.
+pub fn describe(r: &AutoVsFixed) -> String {
+    format!(
+        "{}: M = {}, {} in-between items; auto c = {:.3} -> {:.4} deg; best fixed c = {:.2} -> {:.4} deg; ratio {:.3}",
+        r.library,
+        r.examples,
+        r.validation_items,
+        r.auto_c,
+        r.auto_error * DEG,
+        r.best_c,
+        r.best_error * DEG,
+        r.ratio()
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::DEG;
     use crate::validation::candidates;
 
     /// The c a library picks from its own examples generalizes to in-between queries within
@@ -147,17 +202,7 @@ mod tests {
     fn automatic_bandwidth_is_within_ten_percent_of_the_best_fixed_one() {
         let rows = seeded_comparison(&candidates()).unwrap();
         for r in &rows {
-            eprintln!(
-                "{:32} M={:3} items={:4} auto c={:.3} err={:.4} deg | best c={:.2} err={:.4} deg | ratio {:.3}",
-                r.library,
-                r.examples,
-                r.validation_items,
-                r.auto_c,
-                r.auto_error * DEG,
-                r.best_c,
-                r.best_error * DEG,
-                r.ratio()
-            );
+            eprintln!("{}", describe(r));
         }
         for r in &rows {
             assert!(r.ratio() <= 1.1, "{r:?}");

@@ -5,6 +5,8 @@
 
 pub mod auto_bandwidth;
 pub mod bandwidth;
+pub mod calibration;
+pub mod defaults;
 pub mod one_shot;
 pub mod periodic;
 pub mod reaching;

@@ -1,0 +1,737 @@
+//! Whether the uncertainty a library reports can be believed: the GPR predictive variances of
+//! the goals and of tau (Section II-D, the covariance under eq 36, [`dmp::Generalized`]) against
+//! the actual errors, on the seeded libraries (2R reaching and throwing, HOAP-3 reaching, CB-i
+//! reaching without and with random vision noise).
+//!
+//! For every library the probes are queries the library was not taught: *in-between* queries
+//! (the training grid refined twice, without its own points: cell centres and edge midpoints)
+//! and *slightly outside* queries (a ring [`OUTSIDE`] training spacings outside the training
+//! area, i.e. at eq (15) distance `OUTSIDE / c` from the nearest border example). The truth at
+//! a probe is the teaching model's own movement there (the goal `g = y(T)` and `tau = T` of
+//! Section II-A). A probe's error is inside the band when `|g_hat_i - g_i| <= 2 sigma_i` per
+//! DOF (and likewise for tau); for reaching libraries also the hand position, by forward
+//! kinematics of the generalized goal, against the band mapped through the arm's Jacobian.
+//!
+//! Not a table of the paper: the paper reports no variances. The numbers are in
+//! docs/reproduction.md ("Calibration of the reported variance"), printed by
+//! `dmplab repro calibration`.
+
+use super::Outcome;
+use super::reaching::Reaching;
+use super::throwing::Throwing;
+use crate::Settings;
+use crate::arm2r::{Arm2R, Elbow};
+use crate::error::Result;
+use crate::eval::{DEG, Progress};
+use crate::grid::Rect;
+use crate::report::{Cell, Report};
+use dmp::{Example, LibraryConfig, NoiseModel, QueryOptions, TaskLibrary, VarianceCalibration};
+use dmplab_robots::nalgebra::Vector3;
+use dmplab_robots::vision::StereoVision;
+use dmplab_robots::{CbiArm, Hoap3Reach, Kinematics, teach};
+use serde_json::json;
+
+/// How far outside the training area the outside probes lie, in training spacings (eq 15
+/// distance `OUTSIDE / c` beyond the border examples).
+pub const OUTSIDE: f64 = 0.25;
+
+/// Standard deviation of the CB-i vision's random error on the table plane (m, per axis): the
+/// noisy library's queries are the vision's estimates of an object displaced by this much.
+pub const VISION_NOISE_SD: f64 = 0.005;
+
+/// A query with the teaching model's movement there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Probe {
+    pub query: Vec<f64>,
+    /// `y(T)` of the true movement.
+    pub goal: Vec<f64>,
+    /// `T` of the true movement.
+    pub tau: f64,
+    /// The hand position the true movement ends at (reaching libraries).
+    pub hand: Option<[f64; 3]>,
+    pub outside: bool,
+}
+
+/// Forward kinematics and its Jacobian (3 x DOF, row-major) of a reaching library's arm.
+pub type Hand = Box<dyn Fn(&[f64]) -> ([f64; 3], Vec<f64>) + Sync>;
+
+/// One library with its probes.
+pub struct CalibrationSet {
+    pub name: String,
+    pub examples: Vec<Example>,
+    pub probes: Vec<Probe>,
+    pub hand: Option<Hand>,
+    /// N of the library (the seed's).
+    pub n_basis: usize,
+    /// Whether the examples' goals and durations are exact (the noise model a library author
+    /// would pick, [`NoiseModel`]).
+    pub exact: bool,
+}
+
+/// Coverage and width of the 2-sigma band over a set of probes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Band {
+    /// Errors (probe x component) counted.
+    pub count: usize,
+    /// Of those, inside the band.
+    pub inside: usize,
+    /// Mean |error|.
+    pub mean_error: f64,
+    /// Mean half-width 2 sigma.
+    pub mean_half_width: f64,
+    /// Root mean square of error / sigma (1 for a calibrated Gaussian).
+    pub rms_z: f64,
+}
+
+impl Band {
+    pub fn coverage(&self) -> f64 {
+        self.inside as f64 / self.count.max(1) as f64
+    }
+
+    /// `mean 2 sigma / mean |error|`: 2.5 for a calibrated Gaussian (`E|e| = 0.80 sigma`).
+    pub fn width_ratio(&self) -> f64 {
+        self.mean_half_width / self.mean_error
+    }
+}
+
+#[derive(Default)]
+struct BandSum {
+    count: usize,
+    inside: usize,
+    error: f64,
+    width: f64,
+    z2: f64,
+}
+
+impl BandSum {
+    fn add(&mut self, error: f64, variance: f64) {
+        let sd = variance.max(0.0).sqrt();
+        self.count += 1;
+        if error.abs() <= 2.0 * sd {
+            self.inside += 1;
+        }
+        self.error += error.abs();
+        self.width += 2.0 * sd;
+        self.z2 += if sd > 0.0 {
+            (error / sd).powi(2)
+        } else if error == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+    }
+
+    fn band(&self) -> Band {
+        let n = self.count.max(1) as f64;
+        Band {
+            count: self.count,
+            inside: self.inside,
+            mean_error: self.error / n,
+            mean_half_width: self.width / n,
+            rms_z: (self.z2 / n).sqrt(),
+        }
+    }
+}
+
+/// How the library's GPR is fitted and which variance is compared.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setup {
+    pub noise: NoiseModel,
+    pub calibration: VarianceCalibration,
+    /// Compare the latent variance only (the reported variance without its fitted-noise term,
+    /// which [`dmp::Generalized::goal_variance`] includes): what the band was before the
+    /// noise was part of it.
+    pub latent_only: bool,
+}
+
+impl Setup {
+    pub fn name(&self) -> String {
+        format!(
+            "{}{}{}",
+            noise_name(self.noise),
+            match self.calibration {
+                VarianceCalibration::Off => "",
+                VarianceCalibration::LeaveOneOut => ", LOO-scaled",
+            },
+            if self.latent_only {
+                ", latent only"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
+/// The result for one library, set-up and probe kind.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    pub library: String,
+    pub setup: Setup,
+    pub outside: bool,
+    /// Goals, all DOFs pooled (radians).
+    pub goal: Band,
+    /// tau (s).
+    pub tau: Band,
+    /// Hand position, all axes pooled (m), for reaching libraries.
+    pub hand: Option<Band>,
+}
+
+/// Measures `set` with the given noise model: builds the library, generalizes to every probe
+/// and compares the errors with the reported variances ([`dmp::Generalized::goal_variance`],
+/// [`dmp::Generalized::timing_variance`]).
+pub fn measure(set: &CalibrationSet, setup: Setup) -> Result<[Calibration; 2]> {
+    let library = build(set, setup)?;
+    let opts = QueryOptions::default();
+    let extra: Vec<f64> = library
+        .gp()
+        .outputs()
+        .iter()
+        .map(|gp| {
+            if setup.latent_only {
+                -gp.variance_scale() * (gp.noise_variance() + gp.jitter())
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let d = library.dofs();
+    let mut sums: [(BandSum, BandSum, BandSum); 2] = Default::default();
+    for probe in &set.probes {
+        let answer = library.generalize(&probe.query, &opts)?;
+        let (goal, tau) = goal_and_timing(&answer);
+        let (g, t, h) = &mut sums[usize::from(probe.outside)];
+        let variance: Vec<f64> = answer
+            .goal_variance
+            .iter()
+            .zip(&extra)
+            .map(|(v, e)| v + e)
+            .collect();
+        for ((mean, truth), var) in goal.iter().zip(&probe.goal).zip(&variance) {
+            g.add(mean - truth, *var);
+        }
+        t.add(tau - probe.tau, answer.timing_variance + extra[d]);
+        if let (Some(hand), Some(truth)) = (&set.hand, probe.hand) {
+            let (at, jac) = hand(&goal);
+            let dof = goal.len();
+            for a in 0..3 {
+                let row = &jac[a * dof..(a + 1) * dof];
+                let var: f64 = row.iter().zip(&variance).map(|(j, v)| j * j * v).sum();
+                h.add(at[a] - truth[a], var);
+            }
+        }
+    }
+    let result = |outside: bool| {
+        let (g, t, h) = &sums[usize::from(outside)];
+        Calibration {
+            library: set.name.clone(),
+            setup,
+            outside,
+            goal: g.band(),
+            tau: t.band(),
+            hand: set.hand.as_ref().map(|_| h.band()),
+        }
+    };
+    Ok([result(false), result(true)])
+}
+
+/// The library of `set` with noise model `noise` (otherwise the default configuration).
+pub fn build(set: &CalibrationSet, setup: Setup) -> Result<TaskLibrary> {
+    let mut config = LibraryConfig::discrete(set.n_basis);
+    config.gp.noise = setup.noise;
+    config.gp.variance_calibration = setup.calibration;
+    Ok(TaskLibrary::new(set.examples.clone(), config)?)
+}
+
+/// The generalized goal and tau (or Omega) of an answer: the GPR means the policy was built
+/// with.
+fn goal_and_timing(answer: &dmp::Generalized) -> (Vec<f64>, f64) {
+    use dmp::Primitive;
+    match &answer.policy {
+        dmp::Policy::Discrete(d) => (d.goal().to_vec(), d.tau()),
+        dmp::Policy::Periodic(p) => (p.goal().to_vec(), p.omega()),
+    }
+}
+
+/// In-between probes of the grid `area` / `spacing` (refined twice, training points left out)
+/// and the ring [`OUTSIDE`] spacings outside it (at the refined grid's positions along each
+/// side, and the four corners), as `(point, outside)`.
+pub fn probe_points(area: Rect, spacing: f64) -> Vec<([f64; 2], bool)> {
+    let mut out: Vec<([f64; 2], bool)> = area
+        .in_between(spacing, 2)
+        .into_iter()
+        .map(|p| (p, false))
+        .collect();
+    let d = OUTSIDE * spacing;
+    let ring = Rect::new(
+        [area.lo[0] - d, area.lo[1] - d],
+        [area.hi[0] + d, area.hi[1] + d],
+    );
+    let half = spacing / 2.0;
+    let along = |lo: f64, hi: f64| crate::grid::axis(lo, hi, half);
+    for x in along(area.lo[0], area.hi[0]) {
+        out.push(([x, ring.lo[1]], true));
+        out.push(([x, ring.hi[1]], true));
+    }
+    for y in along(area.lo[1], area.hi[1]) {
+        out.push(([ring.lo[0], y], true));
+        out.push(([ring.hi[0], y], true));
+    }
+    for corner in [
+        ring.lo,
+        ring.hi,
+        [ring.lo[0], ring.hi[1]],
+        [ring.hi[0], ring.lo[1]],
+    ] {
+        out.push((corner, true));
+    }
+    out
+}
+
+fn planar_hand(arm: Arm2R) -> Hand {
+    Box::new(move |q: &[f64]| {
+        let p = arm.fk([q[0], q[1]]);
+        let j = arm.jacobian([q[0], q[1]]);
+        (
+            [p[0], p[1], 0.0],
+            vec![j[0][0], j[0][1], j[1][0], j[1][1], 0.0, 0.0],
+        )
+    })
+}
+
+fn robot_hand<K: Kinematics + Sync + 'static>(kin: K) -> Hand {
+    Box::new(move |q: &[f64]| {
+        let (p, j) = kin.forward_and_jacobian(q);
+        let dof = q.len();
+        let mut rows = Vec::with_capacity(3 * dof);
+        for a in 0..3 {
+            rows.extend((0..dof).map(|k| j[(a, k)]));
+        }
+        ([p.x, p.y, p.z], rows)
+    })
+}
+
+fn last_position(t: &dmp::Trajectory) -> Vec<f64> {
+    t.position(t.len() - 1).to_vec()
+}
+
+/// The 2R reaching library of Section III-A (the `reaching` seed).
+pub fn reaching() -> Result<CalibrationSet> {
+    let setup = Reaching::default();
+    let probes = probe_points(setup.area, setup.spacing)
+        .into_iter()
+        .map(|(p, outside)| {
+            Ok(Probe {
+                query: p.to_vec(),
+                goal: setup.arm.ik(p, Elbow::Up)?.to_vec(),
+                tau: setup.duration(p),
+                hand: Some([p[0], p[1], 0.0]),
+                outside,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(CalibrationSet {
+        name: "reaching (2R, 10 cm grid)".into(),
+        examples: setup.examples()?,
+        probes,
+        hand: Some(planar_hand(setup.arm)),
+        n_basis: setup.n_basis,
+        exact: true,
+    })
+}
+
+/// Training grid of the `throwing` seed (m): Table III's 25 cm grid.
+pub const THROWING_SPACING: f64 = 0.25;
+
+/// The 2R throwing library of Section III-D on the 25 cm grid (the `throwing` seed).
+pub fn throwing() -> Result<CalibrationSet> {
+    let setup = Throwing::default();
+    let probes = probe_points(setup.area, THROWING_SPACING)
+        .into_iter()
+        .map(|(p, outside)| {
+            let throw = setup.throw(p)?;
+            Ok(Probe {
+                query: p.to_vec(),
+                goal: throw.goal.to_vec(),
+                tau: throw.duration,
+                hand: None,
+                outside,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(CalibrationSet {
+        name: "throwing (2R, 25 cm grid)".into(),
+        examples: setup.examples(THROWING_SPACING)?,
+        probes,
+        hand: None,
+        n_basis: setup.n_basis,
+        exact: true,
+    })
+}
+
+/// The HOAP-3 reaching library of Section III-B (the `hoap-reach` seed): a 5 x 5 grid of 3 cm
+/// in the plane x = 0.15 m.
+pub fn hoap() -> Result<CalibrationSet> {
+    let area = Rect::new(
+        [teach::HOAP_TARGET_Y[0], teach::HOAP_TARGET_Z[0]],
+        [teach::HOAP_TARGET_Y[1], teach::HOAP_TARGET_Z[1]],
+    );
+    let spacing = (area.hi[0] - area.lo[0]) / 4.0;
+    let probes = probe_points(area, spacing)
+        .into_iter()
+        .map(|([y, z], outside)| {
+            let target = Vector3::new(teach::HOAP_TARGET_X, y, z);
+            let example = teach::hoap_reach_example(&target)?;
+            Ok(Probe {
+                query: example.query.clone(),
+                goal: last_position(&example.trajectory),
+                tau: example.trajectory.duration(),
+                hand: Some([target.x, target.y, target.z]),
+                outside,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(CalibrationSet {
+        name: "HOAP-3 reaching (3 cm grid)".into(),
+        examples: teach::hoap_reaching()?,
+        probes,
+        hand: Some(robot_hand(Hoap3Reach::new())),
+        n_basis: 30,
+        exact: true,
+    })
+}
+
+/// Deterministic standard normal numbers (Box-Muller on a 64-bit LCG, Knuth's MMIX constants).
+pub struct Gaussian(u64);
+
+impl Gaussian {
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    fn uniform(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    pub fn sample(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// An object displaced on the table plane by the vision's random error (sd `sd` per axis).
+fn displaced(target: &Vector3<f64>, sd: f64, noise: &mut Gaussian) -> Vector3<f64> {
+    let (dx, dy) = (noise.sample(), noise.sample());
+    Vector3::new(target.x + sd * dx, target.y + sd * dy, target.z)
+}
+
+/// The CB-i reaching library of Section III-C (the `humanoid-reach` seed): queries are what the
+/// stereo vision sees. With `noise_sd > 0` the vision also has a random error: every query
+/// (teaching and probe) is the estimate of the object displaced on the table by a normal error
+/// of `noise_sd` per axis, so the examples are no longer on a grid and their goals are noisy
+/// functions of their queries (the truth at a probe stays the reach to the object itself).
+pub fn humanoid(noise_sd: f64, seed: u64) -> Result<CalibrationSet> {
+    let vision = StereoVision::cbi();
+    let (x, y) = teach::humanoid_query_area(&vision);
+    let area = Rect::new([x[0], y[0]], [x[1], y[1]]);
+    let spacing = [(x[1] - x[0]) / 4.0, (y[1] - y[0]) / 4.0];
+    // The probe grid in "seen" space, per axis spacing: probe_points on the unit square.
+    let unit = Rect::new([0.0, 0.0], [4.0, 4.0]);
+    let mut noise = Gaussian::new(seed);
+    let seen = |target: &Vector3<f64>, noise: &mut Gaussian| -> Vec<f64> {
+        let observed = if noise_sd > 0.0 {
+            displaced(target, noise_sd, noise)
+        } else {
+            *target
+        };
+        teach::humanoid_query(&vision, &observed)
+            .iter()
+            .copied()
+            .collect()
+    };
+    let probes = probe_points(unit, 1.0)
+        .into_iter()
+        .map(|([u, v], outside)| {
+            let at = [area.lo[0] + u * spacing[0], area.lo[1] + v * spacing[1]];
+            let target = teach::humanoid_target_seen_at(&vision, at)?;
+            let trajectory = teach::humanoid_reach_trajectory(&target)?;
+            Ok(Probe {
+                query: seen(&target, &mut noise),
+                goal: last_position(&trajectory),
+                tau: trajectory.duration(),
+                hand: Some([target.x, target.y, target.z]),
+                outside,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut examples = teach::humanoid_reaching(&vision)?;
+    if noise_sd > 0.0 {
+        for (example, (target, _)) in examples
+            .iter_mut()
+            .zip(teach::humanoid_teaching_targets(&vision)?)
+        {
+            example.query = seen(&target, &mut noise);
+        }
+    }
+    Ok(CalibrationSet {
+        name: if noise_sd > 0.0 {
+            format!("CB-i reaching, vision noise {:.0} mm", noise_sd * 1000.0)
+        } else {
+            "CB-i reaching, systematic vision error only".into()
+        },
+        examples,
+        probes,
+        hand: Some(robot_hand(CbiArm::new())),
+        n_basis: 30,
+        exact: noise_sd == 0.0,
+    })
+}
+
+/// Every seeded library of the calibration study.
+pub fn sets() -> Result<Vec<CalibrationSet>> {
+    Ok(vec![
+        reaching()?,
+        throwing()?,
+        hoap()?,
+        humanoid(0.0, 1)?,
+        humanoid(VISION_NOISE_SD, 1)?,
+    ])
+}
+
+/// Runs the study: every library with the fitted noise model (the default) and, for the exact
+/// ones, with [`NoiseModel::Exact`]; each with the latent variance alone, the reported variance
+/// (latent plus noise) and the reported variance with the leave-one-out calibration
+/// ([`VarianceCalibration::LeaveOneOut`]).
+pub fn run(_settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
+    let sets = sets()?;
+    progress.start("calibration", sets.len() as u64);
+    let mut cells = vec![];
+    let mut rows = vec![];
+    for set in &sets {
+        let models: &[NoiseModel] = if set.exact {
+            &[NoiseModel::Fitted, NoiseModel::Exact]
+        } else {
+            &[NoiseModel::Fitted]
+        };
+        for &noise in models {
+            for (calibration, latent_only) in [
+                (VarianceCalibration::Off, true),
+                (VarianceCalibration::Off, false),
+                (VarianceCalibration::LeaveOneOut, false),
+            ] {
+                let setup = Setup {
+                    noise,
+                    calibration,
+                    latent_only,
+                };
+                for c in measure(set, setup)? {
+                    cells.extend(calibration_cells(&c));
+                    rows.push(c);
+                }
+            }
+        }
+        progress.inc(1);
+    }
+    progress.finish();
+    let report = Report {
+        experiment: "calibration".into(),
+        settings: json!({
+            "band": "2 sigma of the GPR predictive variance (Generalized::goal_variance, timing_variance)",
+            "in_between": "training grid refined twice, training points left out",
+            "outside_spacings": OUTSIDE,
+            "vision_noise_sd_m": VISION_NOISE_SD,
+            "libraries": sets.iter().map(|s| json!({"name": s.name, "examples": s.examples.len(), "probes": s.probes.len()})).collect::<Vec<_>>(),
+        }),
+        cells,
+        figures: vec![],
+        notes: rows.iter().map(describe).collect(),
+    };
+    Ok(Outcome {
+        report,
+        figures: vec![],
+    })
+}
+
+fn noise_name(n: NoiseModel) -> &'static str {
+    match n {
+        NoiseModel::Fitted => "fitted",
+        NoiseModel::Exact => "exact",
+    }
+}
+
+fn calibration_cells(c: &Calibration) -> Vec<Cell> {
+    let mut out = vec![];
+    let mut push = |what: &str, b: &Band, scale: f64| {
+        for (metric, value) in [
+            ("coverage", b.coverage()),
+            ("mean_error", b.mean_error * scale),
+            ("mean_half_width", b.mean_half_width * scale),
+        ] {
+            let mut cell = Cell::new("calibration", &format!("{what}_{metric}"), None, value)
+                .study(&c.library)
+                .criterion(&c.setup.name());
+            cell.example = Some(if c.outside { "outside" } else { "in-between" }.into());
+            out.push(cell);
+        }
+    };
+    push("goal_deg", &c.goal, DEG);
+    push("tau_s", &c.tau, 1.0);
+    if let Some(h) = &c.hand {
+        push("hand_mm", h, 1000.0);
+    }
+    out
+}
+
+/// One line per row: coverage and widths.
+pub fn describe(c: &Calibration) -> String {
+    let band = |b: &Band, scale: f64, unit: &str| {
+        format!(
+            "{:5.1} % inside, |e| {:.3} {unit}, 2 sd {:.3} {unit} (x{:.1}), rms z {:.2}",
+            100.0 * b.coverage(),
+            b.mean_error * scale,
+            b.mean_half_width * scale,
+            b.width_ratio(),
+            b.rms_z
+        )
+    };
+    let mut s = format!(
+        "{} [{}] {}: goal {}; tau {}",
+        c.library,
+        c.setup.name(),
+        if c.outside { "outside" } else { "in-between" },
+        band(&c.goal, DEG, "deg"),
+        band(&c.tau, 1000.0, "ms"),
+    );
+    if let Some(h) = &c.hand {
+        s.push_str(&format!("; hand {}", band(h, 1000.0, "mm")));
+    }
+    s
+}
+
+/// The goal and tau noise the CB-i vision noise causes: the vision sees the object displaced by
+/// `n ~ N(0, sd^2 I)` on the table, so an example's goal is `g(t)` at the query of `t + n`, off
+/// the noise-free map by `-grad g(t) . n` to first order. Per output (goals, then tau):
+/// `sd * rms_k |grad g(t_k)|` over the teaching targets, the gradient by central differences
+/// of 1 mm of the teaching model ([`teach::humanoid_reach_trajectory`]). The homoscedastic
+/// noise a GP should fit.
+pub fn humanoid_output_noise(sd: f64) -> Result<Vec<f64>> {
+    let vision = StereoVision::cbi();
+    let targets = teach::humanoid_teaching_targets(&vision)?;
+    let h = 1e-3;
+    let outputs = |t: &Vector3<f64>| -> Result<Vec<f64>> {
+        let trajectory = teach::humanoid_reach_trajectory(t)?;
+        let mut out = last_position(&trajectory);
+        out.push(trajectory.duration());
+        Ok(out)
+    };
+    let mut sum: Vec<f64> = vec![];
+    for (target, _) in &targets {
+        for axis in [Vector3::x(), Vector3::y()] {
+            let plus = outputs(&(target + axis * h))?;
+            let minus = outputs(&(target - axis * h))?;
+            sum.resize(plus.len(), 0.0);
+            for ((s, a), b) in sum.iter_mut().zip(&plus).zip(&minus) {
+                *s += ((a - b) / (2.0 * h)).powi(2);
+            }
+        }
+    }
+    Ok(sum
+        .iter()
+        .map(|s| sd * (s / targets.len() as f64).sqrt())
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Noise-free libraries with the exact noise model give their own goals back: GPR's goal at
+    /// every training query within 0.01 deg of the example's (reaching, throwing, HOAP-3, CB-i
+    /// with its systematic vision error), and tau within 1e-4 s.
+    #[test]
+    fn exact_libraries_return_their_training_goals_within_a_hundredth_of_a_degree() {
+        let setup = Setup {
+            noise: NoiseModel::Exact,
+            calibration: VarianceCalibration::Off,
+            latent_only: false,
+        };
+        for set in [reaching(), throwing(), hoap(), humanoid(0.0, 1)].map(Result::unwrap) {
+            let library = build(&set, setup).unwrap();
+            let mut worst: f64 = 0.0;
+            for e in &set.examples {
+                let p = library.gp().predict(&e.query).unwrap();
+                let goal = last_position(&e.trajectory);
+                for (pi, g) in p.iter().zip(&goal) {
+                    worst = worst.max((pi.mean - g).abs());
+                }
+                let tau = p[goal.len()].mean;
+                assert!(
+                    (tau - e.trajectory.duration()).abs() < 1e-4,
+                    "{}: tau {tau}",
+                    set.name
+                );
+            }
+            eprintln!(
+                "{}: worst training goal error {:.2e} deg",
+                set.name,
+                worst * DEG
+            );
+            assert!(worst * DEG <= 0.01, "{}: {} deg", set.name, worst * DEG);
+        }
+    }
+
+    /// The CB-i library taught through a vision with 5 mm of random error fits a GPR noise that
+    /// matches the goal and tau noise this error causes ([`humanoid_output_noise`]) within a
+    /// factor of two, for every joint and for tau.
+    #[test]
+    fn cbi_fitted_noise_matches_the_simulated_vision_noise_within_a_factor_of_two() {
+        let set = humanoid(VISION_NOISE_SD, 1).unwrap();
+        let setup = Setup {
+            noise: NoiseModel::Fitted,
+            calibration: VarianceCalibration::Off,
+            latent_only: false,
+        };
+        let library = build(&set, setup).unwrap();
+        let expected = humanoid_output_noise(VISION_NOISE_SD).unwrap();
+        for (o, (gp, want)) in library.gp().outputs().iter().zip(&expected).enumerate() {
+            let fitted = gp.noise_variance().sqrt();
+            eprintln!(
+                "output {o}: fitted noise sd {fitted:.3e}, from the vision {want:.3e}, ratio {:.2}",
+                fitted / want
+            );
+            assert!(
+                (0.5..=2.0).contains(&(fitted / want)),
+                "output {o}: fitted {fitted:e} vs {want:e}"
+            );
+        }
+    }
+
+    /// Where the reported 2-sigma band holds: at least 90 % of the goal errors (every DOF and
+    /// tau) inside it, at in-between and slightly outside queries, for the libraries whose
+    /// default noise model fits them: the 2R throwing library (exact outputs) and the CB-i
+    /// library with vision noise (fitted). The band is not wider than needed: its mean half
+    /// width is at most 4 times the mean error (2.5 for a calibrated Gaussian).
+    #[test]
+    fn reported_band_covers_the_error_where_the_noise_model_fits() {
+        let cases = [
+            (throwing().unwrap(), NoiseModel::Exact),
+            (humanoid(VISION_NOISE_SD, 1).unwrap(), NoiseModel::Fitted),
+        ];
+        for (set, noise) in cases {
+            let setup = Setup {
+                noise,
+                calibration: VarianceCalibration::Off,
+                latent_only: false,
+            };
+            for c in measure(&set, setup).unwrap() {
+                eprintln!("{}", describe(&c));
+                assert!(c.goal.coverage() >= 0.9, "{}", describe(&c));
+                assert!(c.tau.coverage() >= 0.9, "{}", describe(&c));
+                assert!(c.goal.width_ratio() <= 4.0, "{}", describe(&c));
+            }
+        }
+    }
+}
