@@ -169,10 +169,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
         figures: vec![],
         notes: rows.iter().map(describe).collect(),
     };
-    Ok(Outcome {
-        report,
-        figures: vec![],
-    })
+    Ok(Outcome::without_figures(report))
 }
 
 /// One line per library.

@@ -549,10 +549,7 @@ pub fn run(_settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
         figures: vec![],
         notes: rows.iter().map(describe).collect(),
     };
-    Ok(Outcome {
-        report,
-        figures: vec![],
-    })
+    Ok(Outcome::without_figures(report))
 }
 
 fn noise_name(n: NoiseModel) -> &'static str {

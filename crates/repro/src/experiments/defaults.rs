@@ -16,10 +16,7 @@ use crate::error::{ReproError, Result};
 use crate::eval::{AreaStat, Progress, par_map};
 use crate::paper::{TABLE_I, table_iii};
 use crate::report::{Area, Cell, Method, Report};
-use dmp::{
-    AutoBandwidth, Example, LibraryConfig, LocalModel, NoiseModel, QueryOptions, TaskLibrary,
-    Variant,
-};
+use dmp::{AutoBandwidth, Example, LibraryConfig, NoiseModel, QueryOptions, TaskLibrary, Variant};
 use serde_json::json;
 
 /// The variant both libraries answer with: locally linear, the more accurate reading on both
@@ -193,14 +190,51 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
             "reaching_c": reaching_c,
             "throwing_grids_cm": settings.grids,
             "throwing_c": throwing_c,
-            "local_model": matches!(VARIANT.options().local, LocalModel::Linear).then_some("linear"),
+            "local_model": format!("{:?}", VARIANT.options().local),
         }),
         cells,
         figures: vec![],
         notes,
     };
-    Ok(Outcome {
-        report,
-        figures: vec![],
-    })
+    Ok(Outcome::without_figures(report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::Silent;
+
+    /// A reduced run (5 cm evaluation steps, the 50 and 25 cm throwing grids): with the
+    /// library's own c, exact noise and the locally linear variant, every cell of Tables I and
+    /// III with a paper number meets it except Table I's joint maximum over the full area
+    /// (docs/reproduction.md says why), and the libraries chose their c themselves.
+    #[test]
+    fn defaults_meet_every_paper_cell_but_the_full_area_joint_maximum() {
+        let settings = Settings {
+            grids: vec![50.0, 25.0],
+            eval_step_cm: Some(5.0),
+            ..Settings::default()
+        };
+        let report = run(&settings, &Silent).unwrap().report;
+        let mut checked = 0;
+        for c in &report.cells {
+            let Some(paper) = c.paper else { continue };
+            let exempt = c.metric == "joint_max_deg" && c.area == Some(Area::Full);
+            if !exempt {
+                assert!(c.measured <= paper, "{c:?}");
+                checked += 1;
+            }
+        }
+        // Table I: 8 cells less the exempt one; Table III: 8 per grid.
+        assert_eq!(checked, 7 + 2 * 8);
+        // The libraries' c come from leave-one-out's candidates, not the configured 2.2 (which
+        // is not one of them).
+        let candidates = AutoBandwidth::default().candidates;
+        assert!(!candidates.contains(&2.2));
+        let reaching_c = report.settings["reaching_c"].as_f64().unwrap();
+        assert!(candidates.contains(&reaching_c), "reaching c {reaching_c}");
+        for c in report.settings["throwing_c"].as_array().unwrap() {
+            assert!(candidates.contains(&c.as_f64().unwrap()), "throwing c {c}");
+        }
+    }
 }

@@ -23,3 +23,13 @@ pub struct Outcome {
     pub report: Report,
     pub figures: Vec<Figure>,
 }
+
+impl Outcome {
+    /// The outcome of an experiment that draws no figures.
+    pub fn without_figures(report: Report) -> Self {
+        Self {
+            report,
+            figures: vec![],
+        }
+    }
+}
