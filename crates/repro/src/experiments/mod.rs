@@ -5,6 +5,8 @@
 
 pub mod auto_bandwidth;
 pub mod bandwidth;
+pub mod calibration;
+pub mod defaults;
 pub mod one_shot;
 pub mod periodic;
 pub mod reaching;
@@ -20,4 +22,14 @@ use crate::report::Report;
 pub struct Outcome {
     pub report: Report,
     pub figures: Vec<Figure>,
+}
+
+impl Outcome {
+    /// The outcome of an experiment that draws no figures.
+    pub fn without_figures(report: Report) -> Self {
+        Self {
+            report,
+            figures: vec![],
+        }
+    }
 }
