@@ -30,7 +30,8 @@ pub struct QueryArgs {
     pub robot: Option<String>,
     /// Benchmark: send the query this many times (request ids `<prefix>-<k>`) and print the
     /// end-to-end latency (p50, p99) and queries per second instead of the policy; exits
-    /// non-zero if any request goes unanswered.
+    /// non-zero if any request goes unanswered or is answered with an error instead of a policy,
+    /// or (by get) if any get has more than one reply.
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub repeat: usize,
     /// Benchmark: requests in flight at once.
@@ -83,9 +84,15 @@ pub async fn query(args: QueryArgs) -> Result<()> {
         let _ = client.session().close().await;
         anyhow::ensure!(
             outcome.failed == 0,
-            "{} of {} requests went unanswered",
+            "{} of {} requests got no policy (no answer, or an error answer)",
             outcome.failed,
             outcome.sent
+        );
+        // A get is answered by one replica; by put a take-over may answer twice by design.
+        anyhow::ensure!(
+            load.put || outcome.duplicates == 0,
+            "{} duplicate replies to gets (each get must be answered once)",
+            outcome.duplicates
         );
         return Ok(());
     }
@@ -141,7 +148,7 @@ pub async fn query(args: QueryArgs) -> Result<()> {
 
 fn print_outcome(o: &Outcome) {
     println!(
-        "{} requests by {}, {} in flight: {} answered, {} unanswered, {} duplicate answers",
+        "{} requests by {}, {} in flight: {} answered with a policy, {} not (no answer or an error), {} duplicate answers",
         o.sent,
         if o.load.put { "put" } else { "get" },
         o.load.concurrency,

@@ -318,6 +318,11 @@ async fn the_humanoid_follows_a_moving_object_and_corrects_the_vision_offset() {
     let estimates = in_between(&examples, 2);
     let truth = |q: &[f64]| vision::true_position(&vision_model, &Vector3::new(q[0], q[1], q[2]));
     let (a, b) = (truth(&estimates[0]), truth(&estimates[1]));
+    // The object moves while the arm reaches: from a to b, 14 cm (two neighbouring in-between
+    // queries of the seed), over six times the final error allowed below, so a reach that
+    // stayed with where the object started could not pass.
+    let moved = (b - a).norm();
+    assert!(moved > 0.1, "the object moves only {moved} m");
     let offset = (vision::estimate(&vision_model, &a) - a).norm();
     assert!(
         offset > 0.02,

@@ -15,7 +15,9 @@ use std::time::Duration;
 use zenoh::Session;
 
 mod common;
-use common::{reaching_batch, reaching_examples, start_generalizer, start_library, tempdir};
+use common::{
+    all_replies, reaching_batch, reaching_examples, start_generalizer, start_library, tempdir,
+};
 
 /// A peer session listening on a port of its own (peers do not route for each other).
 async fn open(connect: &[String]) -> Session {
@@ -160,22 +162,6 @@ impl Answers {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
     }
-}
-
-/// Every reply a raw get receives (to see duplicates, which `Client` would hide).
-async fn all_replies(session: &Session, r: &v1::GeneralizeRequest) -> Vec<v1::GeneralizeReply> {
-    let replies = session
-        .get(keys::generalizer_query(&r.task))
-        .payload(encode(Format::Protobuf, r))
-        .timeout(Duration::from_secs(10))
-        .await
-        .unwrap();
-    let mut out = Vec::new();
-    while let Ok(reply) = replies.recv_async().await {
-        let sample = reply.result().expect("an ok reply");
-        out.push(decode(Format::Protobuf, &sample.payload().to_bytes()).unwrap());
-    }
-    out
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

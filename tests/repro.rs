@@ -47,9 +47,22 @@ fn reaching_meets_table_i_targets_and_draws_fig_3() {
         cart <= 0.09,
         "Table I inner Cartesian average {cart} cm > 0.09"
     );
-    // The bandwidth was chosen by the validation-set error and is reported.
+    // The bandwidth is reported, and the validation-set error chose it: it is an interior local
+    // minimum of the validation curve, not an end of the candidate range (where the curve would
+    // still be falling and the range, not the data, would have picked c).
     let c = r.settings["bandwidth_c"].as_f64().unwrap();
-    assert!((0.8..=5.0).contains(&c));
+    let minima: Vec<f64> = r.settings["bandwidth_local_minima"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_f64().unwrap())
+        .collect();
+    let candidates = dmplab_repro::validation::candidates();
+    assert!(
+        minima.iter().any(|m| (m - c).abs() < 1e-12),
+        "c = {c} is not a local minimum of the validation curve (minima {minima:?})"
+    );
+    assert!(c > candidates[0] && c < candidates[candidates.len() - 1]);
     // Every cell carries the paper's number.
     assert!(r.cells.iter().all(|c| c.paper.is_some()));
     assert_eq!(r.cells.len(), 3 * 8);
@@ -132,32 +145,56 @@ fn throwing_on_the_50_and_25_cm_grids_meets_table_iii_targets() {
     }
 }
 
+/// At every amplitude of a 1 cm sweep, the ten training amplitudes (0.10, 0.15, ..., 0.55 m)
+/// and the 36 between them, the figure-8 error is in the millimetre range. Between training
+/// amplitudes it rises above the error at the interior training ones (the saw-tooth of
+/// docs/reproduction.md); at the training amplitudes the library's ends (one-sided data) are
+/// worse than the interior, the top end worst of all.
 #[test]
-fn periodic_error_is_in_the_millimetre_range_and_largest_at_the_top_end() {
+fn periodic_error_is_millimetres_between_training_amplitudes_and_largest_at_the_ends() {
     let s = Settings {
-        amplitude_step_cm: Some(5.0),
+        amplitude_step_cm: Some(1.0),
         ..settings()
     };
     let r = Experiment::Periodic.run(&s, &Silent).unwrap();
+    let training: Vec<f64> = r.settings["training_amplitudes_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_f64().unwrap())
+        .collect();
+    assert_eq!(training.len(), 10);
     let per_a: Vec<(f64, f64)> = r
         .cells
         .iter()
         .filter(|c| c.metric == "periodic_mean_mm" && c.variant.as_deref() == Some("own-goal"))
         .map(|c| (c.a_m.unwrap(), c.measured))
         .collect();
-    assert_eq!(per_a.len(), 10);
+    assert_eq!(per_a.len(), 46);
     for &(a, e) in &per_a {
         assert!(
             e > 0.0 && e < 5.0,
             "A = {a}: {e} mm is not in the millimetre range"
         );
     }
-    // The library's ends (one-sided data) are worse than the interior training amplitudes.
-    let interior_max = per_a[1..per_a.len() - 1]
-        .iter()
-        .map(|p| p.1)
-        .fold(0.0, f64::max);
-    assert!(per_a[0].1 > interior_max && per_a[per_a.len() - 1].1 > interior_max);
+    let is_training = |a: f64| training.iter().any(|t| (t - a).abs() < 1e-9);
+    let (at_training, between): (Vec<_>, Vec<_>) =
+        per_a.iter().copied().partition(|(a, _)| is_training(*a));
+    assert_eq!((at_training.len(), between.len()), (10, 36));
+    let max = |v: &[(f64, f64)]| v.iter().map(|p| p.1).fold(0.0, f64::max);
+    let interior = &at_training[1..at_training.len() - 1];
+    let (bottom, top) = (at_training[0].1, at_training[at_training.len() - 1].1);
+    assert!(
+        max(&between) > max(interior),
+        "between training amplitudes {} mm, at the interior ones {} mm",
+        max(&between),
+        max(interior)
+    );
+    assert!(
+        bottom > max(interior) && top > bottom,
+        "ends {bottom} and {top} mm, interior at most {} mm",
+        max(interior)
+    );
     assert_eq!(r.settings["n_basis"].as_u64(), Some(60));
 }
 

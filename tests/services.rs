@@ -14,8 +14,8 @@ use zenoh::Session;
 
 mod common;
 use common::{
-    endpoint, open, port, reaching_batch, reaching_examples, request, start_generalizer,
-    start_library, tempdir, wait_alive,
+    all_replies, endpoint, open, port, reaching_batch, reaching_examples, request,
+    start_generalizer, start_library, tempdir, wait_alive,
 };
 
 /// Library and generalizer on their own sessions; returns (client session, data dir, handles).
@@ -180,15 +180,13 @@ async fn many_clients_many_queries_each_answered_once() {
                     .unwrap();
                 sent.push(id);
             }
-            let client = Client::new(session.clone());
+            // Raw gets, every reply counted (`Client` would return the first and hide the rest).
             let gets: Vec<_> = (0..25)
                 .map(|k| {
-                    let client = client.clone();
+                    let session = session.clone();
                     tokio::spawn(async move {
                         let q = [0.25 + 0.012 * k as f64, 0.2 - 0.02 * ci as f64];
-                        client
-                            .generalize(&request("reach", &q, &format!("c{ci}-g{k}")))
-                            .await
+                        all_replies(&session, &request("reach", &q, &format!("c{ci}-g{k}"))).await
                     })
                 })
                 .collect();
@@ -216,8 +214,13 @@ async fn many_clients_many_queries_each_answered_once() {
                 assert_eq!(got.get(id), Some(&1), "{id}");
             }
             for (k, g) in gets.into_iter().enumerate() {
-                let p = g.await.unwrap().unwrap();
-                assert_eq!(p.request_id, format!("c{ci}-g{k}"));
+                let id = format!("c{ci}-g{k}");
+                let replies = g.await.unwrap();
+                assert_eq!(replies.len(), 1, "{id}: {} replies", replies.len());
+                let Some(v1::generalize_reply::Result::Policy(p)) = &replies[0].result else {
+                    panic!("{id}: {:?}", replies[0]);
+                };
+                assert_eq!(p.request_id, id);
             }
         }));
     }

@@ -134,3 +134,28 @@ pub fn request(task: &str, query: &[f64], id: &str) -> v1::GeneralizeRequest {
         ..Default::default()
     }
 }
+
+/// Every reply a raw get receives (to see duplicates, which `Client` would hide).
+pub async fn all_replies(session: &Session, r: &v1::GeneralizeRequest) -> Vec<v1::GeneralizeReply> {
+    let replies = session
+        .get(keys::generalizer_query(&r.task))
+        .payload(dmplab_proto::codec::encode(
+            dmplab_proto::codec::Format::Protobuf,
+            r,
+        ))
+        .timeout(Duration::from_secs(10))
+        .await
+        .unwrap();
+    let mut out = Vec::new();
+    while let Ok(reply) = replies.recv_async().await {
+        let sample = reply.result().expect("an ok reply");
+        out.push(
+            dmplab_proto::codec::decode(
+                dmplab_proto::codec::Format::Protobuf,
+                &sample.payload().to_bytes(),
+            )
+            .unwrap(),
+        );
+    }
+    out
+}

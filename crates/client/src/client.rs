@@ -49,6 +49,15 @@ enum Failure {
     Final(v1::Error),
 }
 
+/// Which replies of a get an attempt reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Replies {
+    /// The first; the rest are dropped unread.
+    First,
+    /// All of them, until the get ends, to count them.
+    All,
+}
+
 impl Failure {
     fn into_error(self) -> v1::Error {
         match self {
@@ -96,8 +105,9 @@ impl Client {
         key: &str,
         request: Option<&Req>,
     ) -> Result<Rep, v1::Error> {
-        self.attempt(key, request, self.timeout)
+        self.attempt(key, request, self.timeout, Replies::First)
             .await
+            .map(|(reply, _)| reply)
             .map_err(Failure::into_error)
     }
 
@@ -108,11 +118,33 @@ impl Client {
         key: &str,
         request: Option<&Req>,
     ) -> Result<Rep, v1::Error> {
+        self.idempotent(key, request, Replies::First)
+            .await
+            .map(|(reply, _)| reply)
+    }
+
+    /// [`Client::request_idempotent`] that reads every reply of the answered attempt until the
+    /// get ends: the first reply, decoded, and how many replies came (more than one is a
+    /// duplicate answer, e.g. from two generalizer replicas).
+    pub async fn request_idempotent_counting<Req: Request, Rep: Reply>(
+        &self,
+        key: &str,
+        request: Option<&Req>,
+    ) -> Result<(Rep, usize), v1::Error> {
+        self.idempotent(key, request, Replies::All).await
+    }
+
+    async fn idempotent<Req: Request, Rep: Reply>(
+        &self,
+        key: &str,
+        request: Option<&Req>,
+        replies: Replies,
+    ) -> Result<(Rep, usize), v1::Error> {
         let deadline = tokio::time::Instant::now() + self.timeout;
         let mut retry = 0;
         loop {
             let left = deadline.saturating_duration_since(tokio::time::Instant::now());
-            match self.attempt(key, request, left).await {
+            match self.attempt(key, request, left, replies).await {
                 Ok(reply) => return Ok(reply),
                 Err(Failure::NoReply(e)) if retry < self.retries => {
                     let pause = RETRY_BACKOFF[retry.min(RETRY_BACKOFF.len() - 1)];
@@ -134,7 +166,8 @@ impl Client {
         key: &str,
         request: Option<&Req>,
         timeout: Duration,
-    ) -> Result<Rep, Failure> {
+        read: Replies,
+    ) -> Result<(Rep, usize), Failure> {
         let unavailable = |what: String| error(ErrorCode::Unavailable, what, "");
         let mut get = self.session.get(key).timeout(timeout);
         if let Some(r) = request {
@@ -156,8 +189,16 @@ impl Client {
                 self.timeout
             )))
         })?;
+        let mut count = 1;
+        if read == Replies::All {
+            while replies.recv_async().await.is_ok() {
+                count += 1;
+            }
+        }
         match reply.result() {
-            Ok(sample) => payload::decode_sample(sample).map_err(|e| Failure::Final(malformed(&e))),
+            Ok(sample) => payload::decode_sample(sample)
+                .map(|r| (r, count))
+                .map_err(|e| Failure::Final(malformed(&e))),
             Err(e) => Err(Failure::Final(error(
                 ErrorCode::Internal,
                 format!(

@@ -21,8 +21,9 @@ pub struct Load {
     pub concurrency: usize,
     /// At most this many requests started per second (none: as fast as the concurrency allows).
     pub rate: Option<f64>,
-    /// Send by put and collect the answers on `dmplab/policies/<task>/<id>` (no client retries;
-    /// duplicates are counted) instead of by get.
+    /// Send by put and collect the answers on `dmplab/policies/<task>/<id>` (no client retries)
+    /// instead of by get (retried with the same request id when no reply came). Either way
+    /// duplicate answers are counted.
     pub put: bool,
 }
 
@@ -31,8 +32,10 @@ pub struct Load {
 pub struct Outcome {
     pub load: Load,
     pub sent: usize,
+    /// Requests without a policy: no answer in time, or an error answer (by get and by put).
     pub failed: usize,
-    /// Answers to a request already answered (put only).
+    /// Answers to a request already answered: further answers on its policy key (put), further
+    /// replies to its get (get).
     pub duplicates: usize,
     /// Latencies of the answered requests (ms), sorted.
     pub latencies_ms: Vec<f64>,
@@ -57,10 +60,22 @@ impl Outcome {
     }
 }
 
-/// The put requests of one run waiting for their answer, by request id. Bounded by the run: at
-/// most `repeat` entries (a request that timed out leaves its entry), dropped when [`run`]
-/// returns.
-type Waiters = Arc<Mutex<HashMap<String, oneshot::Sender<()>>>>;
+/// The put requests of one run waiting for their answer, by request id; the answer is the
+/// request's policy or its error. Bounded by the run: at most `repeat` entries (a request that
+/// timed out leaves its entry), dropped when [`run`] returns.
+type Waiters = Arc<Mutex<HashMap<String, oneshot::Sender<Result<(), String>>>>>;
+
+/// What an answer says (on a policy key, or a get's reply): `Ok` only when it carries a policy;
+/// an error answer, or one with neither, is a failed request.
+fn policy_or_error(reply: &v1::GeneralizeReply) -> Result<(), String> {
+    match &reply.result {
+        Some(v1::generalize_reply::Result::Policy(_)) => Ok(()),
+        Some(v1::generalize_reply::Result::Error(e)) => {
+            Err(format!("{}: {}", reply.request_id, e.message))
+        }
+        None => Err(format!("{}: empty answer", reply.request_id)),
+    }
+}
 
 /// Sends `template` `load.repeat` times, request ids `<prefix>-<k>`.
 pub async fn run(
@@ -94,7 +109,7 @@ pub async fn run(
                         .remove(&reply.request_id);
                     match waiter {
                         Some(tx) => {
-                            let _ = tx.send(());
+                            let _ = tx.send(policy_or_error(&reply));
                         }
                         None => *d.lock().unwrap_or_else(|p| p.into_inner()) += 1,
                     }
@@ -123,6 +138,7 @@ pub async fn run(
         let mut request = template.clone();
         request.request_id = format!("{prefix}-{k}");
         let (client, session, waiters) = (client.clone(), session.clone(), waiters.clone());
+        let duplicates_of_gets = duplicates.clone();
         handles.push(tokio::spawn(async move {
             let t0 = Instant::now();
             let result = if put {
@@ -141,16 +157,26 @@ pub async fn run(
                 {
                     Err(e) => Err(format!("put: {e}")),
                     Ok(()) => match tokio::time::timeout(DEFAULT_TIMEOUT, rx).await {
-                        Ok(Ok(())) => Ok(()),
+                        Ok(Ok(answer)) => answer,
                         _ => Err(format!("{}: no answer", request.request_id)),
                     },
                 }
             } else {
-                client
-                    .generalize(&request)
+                // Every reply counted: more than one is a duplicate answer.
+                match client
+                    .request_idempotent_counting::<_, v1::GeneralizeReply>(
+                        &keys::generalizer_query(&request.task),
+                        Some(&request),
+                    )
                     .await
-                    .map(|_| ())
-                    .map_err(|e| format!("{}: {}", request.request_id, e.message))
+                {
+                    Ok((reply, replies)) => {
+                        *duplicates_of_gets.lock().unwrap_or_else(|p| p.into_inner()) +=
+                            replies - 1;
+                        policy_or_error(&reply)
+                    }
+                    Err(e) => Err(format!("{}: {}", request.request_id, e.message)),
+                }
             };
             drop(permit);
             (t0.elapsed(), result)
@@ -179,8 +205,8 @@ pub async fn run(
     if put {
         // Late duplicates.
         tokio::time::sleep(Duration::from_millis(300)).await;
-        outcome.duplicates = *duplicates.lock().unwrap_or_else(|p| p.into_inner());
     }
+    outcome.duplicates = *duplicates.lock().unwrap_or_else(|p| p.into_inner());
     Ok(outcome)
 }
 
@@ -208,5 +234,26 @@ mod tests {
         assert_eq!(outcome.latency_ms(0.99), 4.0);
         assert_eq!(outcome.latency_ms(0.0), 1.0);
         assert_eq!(outcome.queries_per_second(), 2.0);
+    }
+
+    /// A put request counts as answered only when its answer carries a policy: an error answer
+    /// (e.g. an unknown task) is a failure with its message.
+    #[test]
+    fn an_answer_counts_only_with_a_policy() {
+        let answer = |result| v1::GeneralizeReply {
+            request_id: "bench-1".into(),
+            result,
+        };
+        let policy = v1::generalize_reply::Result::Policy(v1::Policy::default());
+        assert_eq!(policy_or_error(&answer(Some(policy))), Ok(()));
+        let error = v1::generalize_reply::Result::Error(v1::Error {
+            message: "unknown task".into(),
+            ..Default::default()
+        });
+        assert_eq!(
+            policy_or_error(&answer(Some(error))),
+            Err("bench-1: unknown task".into())
+        );
+        assert!(policy_or_error(&answer(None)).is_err());
     }
 }

@@ -122,10 +122,11 @@ impl Reaching {
         self.area.inset(self.spacing)
     }
 
-    /// Analytic reaches to the in-between queries ([`Rect::in_between`], 4 subdivisions).
+    /// Analytic reaches to the in-between queries ([`Rect::in_between`], thirds of the
+    /// spacing: [`validation::REACHING_SUBDIVISIONS`]).
     pub fn validation(&self) -> Result<Vec<ValidationItem>> {
         self.area
-            .in_between(self.spacing, validation::SUBDIVISIONS)
+            .in_between(self.spacing, validation::REACHING_SUBDIVISIONS)
             .into_iter()
             .map(|q| {
                 Ok(ValidationItem {
@@ -302,7 +303,7 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
             "bandwidth c = {c:.1} chosen by the validation-set error (eq 18) at {} in-between queries (local minima at {:?}; the paper found c ~ 2.2)",
             setup
                 .area
-                .in_between(setup.spacing, validation::SUBDIVISIONS)
+                .in_between(setup.spacing, validation::REACHING_SUBDIVISIONS)
                 .len(),
             curve.local_minima
         )],
