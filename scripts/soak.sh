@@ -6,22 +6,37 @@
 # and target updates. Prints p50/p99 latency and each process's VmRSS per 10 s window; fails on
 # a lost, duplicated or wrong reply or on more than 5 % memory growth after the warm-up.
 #
-#   scripts/soak.sh [DURATION_S] [--split]     (default 600 s; 60 s is the size meant for CI)
+#   scripts/soak.sh [DURATION_S] [--split] [SOAK_ARGS...]   (default 600 s; CI runs 60 s)
+#
+# SOAK_ARGS go to the soak client, e.g. `--warmup 0.5` (see `--help` of the example).
+# SOAK_KEEP_LOGS=DIR keeps the services' logs there. DMPLAB_BIN and SOAK_BIN use binaries
+# built elsewhere (CI builds both in one cargo invocation) instead of building them here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 duration=${1:-600}
-split=${2:-}
+shift || true
+split=
+if [[ "${1:-}" == "--split" ]]; then
+  split=--split
+  shift
+fi
 port=${SOAK_PORT:-17461}
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/dmplab-target}"
-cargo build --release --locked --quiet --bin dmplab
-cargo build --release --locked --quiet -p dmplab-client --example soak
-bin="$CARGO_TARGET_DIR/release/dmplab"
+# One cargo invocation for the binary and the example, so both resolve their dependencies'
+# features alike and the graph is compiled once (built apart, the example needs a second copy of
+# most of it, zenoh among it). CI builds the same way and passes both binaries in.
+if [[ -z "${DMPLAB_BIN:-}" || -z "${SOAK_BIN:-}" ]]; then
+  cargo build --release --locked --quiet -p dmplab -p dmplab-client --bin dmplab --example soak
+fi
+bin="${DMPLAB_BIN:-$CARGO_TARGET_DIR/release/dmplab}"
+soak="${SOAK_BIN:-$CARGO_TARGET_DIR/release/examples/soak}"
 data=$(mktemp -d)
 logs=$(mktemp -d)
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
+  if [[ -n "${SOAK_KEEP_LOGS:-}" ]]; then cp -r "$logs/." "$SOAK_KEEP_LOGS/"; fi
   rm -rf "$data" "$logs"
 }
 trap cleanup EXIT
@@ -50,4 +65,4 @@ else
   pids+=($!); pid_args+=(--pid "up=$!")
   wait_for "$logs/up" "serving"
 fi
-"$CARGO_TARGET_DIR/release/examples/soak" -e "$ep" --duration "$duration" "${pid_args[@]}"
+"$soak" -e "$ep" --duration "$duration" "${pid_args[@]}" "$@"

@@ -7,10 +7,14 @@
 //! task of their own (bounded: example ids repeat), policies sent to the HOAP-3 agent (a query
 //! naming the robot) and target updates to it. Every request id is counted: each get must see
 //! exactly one reply, each put query one answer, each policy sent to the robot one execution
-//! report. Every `--window` seconds it prints the operations, the p50/p99 latency of the
-//! round trips (get: first reply; put: answer) and the resident memory (VmRSS) of each
-//! `--pid`; at the end the memory growth after the warm-up (`--warmup` fraction of the run).
-//! Exits non-zero on a lost, duplicated or wrong reply, or on growth above `--max-growth`.
+//! report (a PREEMPTED report counts: a later policy preempts an earlier one by design; the
+//! reports are tallied by status). Each client starts only once its session knows where its
+//! requests go (a fresh session sends a get nowhere and drops a put until the services'
+//! declarations arrive). Every `--window` seconds it prints the operations, the p50/p99 latency
+//! of the round trips (get: first reply; put: answer) and the resident memory (VmRSS, sampled
+//! every second) of each `--pid`; at the end the growth of the median VmRSS from just after the
+//! warm-up (`--warmup` fraction of the run) to the end. Exits non-zero on a lost, duplicated or
+//! wrong reply, or on growth above `--max-growth`.
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
@@ -74,6 +78,8 @@ struct Tally {
     put_sent: HashMap<String, Instant>,
     /// Request id -> execution reports (policies sent to the robot).
     reports: HashMap<String, usize>,
+    /// Execution reports by status (a policy is preempted by a later one by design).
+    statuses: HashMap<String, usize>,
     policies_sent: Vec<String>,
 }
 
@@ -101,6 +107,43 @@ impl Rng {
     }
 }
 
+/// Sends a put query and a policy to the HOAP-3 (ids `soak-probe-*`) until the answer and the
+/// report reach `session`'s subscribers: then the services route to them.
+async fn probe(session: &Session, tally: &Shared) -> Result<()> {
+    let api = Client::new(session.clone()).with_retries(0);
+    let snapshot = api
+        .snapshot("hoap-reach")
+        .await
+        .map_err(|e| anyhow::anyhow!("hoap-reach: {}", e.message))?;
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut k = 0;
+    while Instant::now() < deadline {
+        let id = format!("soak-probe-{k}");
+        k += 1;
+        let mut r = request("reaching", &[0.4, -0.1], &id);
+        session
+            .put(
+                keys::generalizer_query("reaching"),
+                encode(Format::Protobuf, &r),
+            )
+            .encoding(payload::encoding(Format::Protobuf))
+            .await
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        r.task = "hoap-reach".into();
+        r.query = snapshot.demonstrations[0].query.clone();
+        r.robot = "hoap".into();
+        let _ = api.generalize(&r).await;
+        for _ in 0..50 {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+            let t = lock(tally);
+            if t.put_answers.contains_key(&id) && t.reports.contains_key(&id) {
+                return Ok(());
+            }
+        }
+    }
+    bail!("the soak's subscriptions got no answer or no report within 20 s")
+}
+
 /// A get whose replies are all counted: `Ok(first reply)` only when exactly one came.
 async fn get_once<M: prost::Message + serde::Serialize>(
     session: &Session,
@@ -115,10 +158,12 @@ async fn get_once<M: prost::Message + serde::Serialize>(
         .timeout(Duration::from_secs(10))
         .await
         .map_err(|e| format!("get {key}: {e}"))?;
-    let first = replies
-        .recv_async()
-        .await
-        .map_err(|_| format!("{key}: no reply (lost)"))?;
+    let first = replies.recv_async().await.map_err(|_| {
+        format!(
+            "{key}: no reply (lost), the get ended after {:.0} ms",
+            t0.elapsed().as_secs_f64() * 1e3
+        )
+    })?;
     let latency = t0.elapsed();
     let mut extra = 0;
     while replies.recv_async().await.is_ok() {
@@ -174,17 +219,65 @@ struct Fixtures {
     config: v1::TaskConfig,
 }
 
+/// Waits until `session` knows a queryable for every key of `gets` and a subscriber for every
+/// key of `puts`. A session that has just opened has not yet received the declarations of the
+/// services: a get sent then ends at once without a reply, and a put finds no subscriber and is
+/// dropped. The soak measures the services, not that start-up window.
+async fn wait_until_routed(session: &Session, gets: &[String], puts: &[String]) -> Result<()> {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
+    for key in gets {
+        let querier = session.declare_querier(key.as_str()).await.map_err(z)?;
+        while !querier.matching_status().await.map_err(z)?.matching() {
+            if Instant::now() > deadline {
+                bail!("no queryable for {key} after 10 s");
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+    for key in puts {
+        let publisher = session.declare_publisher(key.as_str()).await.map_err(z)?;
+        while !publisher.matching_status().await.map_err(z)?.matching() {
+            if Instant::now() > deadline {
+                bail!("no subscriber for {key} after 10 s");
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+    Ok(())
+}
+
+/// The keys a client sends to: by get (`.0`) and by put (`.1`).
+fn client_keys(c: usize) -> (Vec<String>, Vec<String>) {
+    let task = format!("soak-c{c}");
+    (
+        vec![
+            keys::generalizer_query("reaching"),
+            keys::generalizer_query("hoap-reach"),
+            keys::generalizer_query("no-such-task"),
+            keys::library_store(&task),
+            keys::library_delete(&task),
+        ],
+        vec![
+            keys::generalizer_query("reaching"),
+            keys::robot_target("hoap"),
+        ],
+    )
+}
+
 /// One client's loop until `deadline`.
 async fn client_loop(
     c: usize,
     session: Session,
     fixtures: Arc<Fixtures>,
     tally: Shared,
+    started: Instant,
     deadline: Instant,
 ) {
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ ((c as u64 + 1) * 0x1234_5678));
     let mut n = 0usize;
     let task = format!("soak-c{c}");
+    let api = Client::new(session.clone()).with_retries(0);
     while Instant::now() < deadline {
         n += 1;
         let id = format!("soak-c{c}-{n}");
@@ -298,13 +391,17 @@ async fn client_loop(
                 let mut r = request("hoap-reach", q, &id);
                 r.robot = "hoap".into();
                 lock(&tally).policies_sent.push(id.clone());
-                let res = get_once(&session, &keys::generalizer_query("hoap-reach"), &r).await;
+                let t0 = Instant::now();
+                // Through the client API (no retry: a retried request would be executed
+                // again); the execution report is counted by the subscriber in `main`.
+                let res = api.generalize(&r).await;
                 (
                     Op::Policy,
-                    res.and_then(|(s, t)| match generalize_result(&s) {
-                        Ok(_) => Ok(Some(t)),
+                    match res {
+                        Ok(p) if p.request_id == id => Ok(Some(t0.elapsed())),
+                        Ok(p) => Err(format!("{id}: answered as {}", p.request_id)),
                         Err(e) => Err(format!("{id}: {e:?}")),
-                    }),
+                    },
                 )
             }
             _ => {
@@ -331,7 +428,9 @@ async fn client_loop(
         match outcome {
             Ok(Some(latency)) => t.window.push((op, latency.as_secs_f64() * 1e3)),
             Ok(None) => {}
-            Err(e) => t.faults.push(e),
+            Err(e) => t
+                .faults
+                .push(format!("t={:.1} s: {e}", started.elapsed().as_secs_f64())),
         }
     }
 }
@@ -422,24 +521,41 @@ async fn main() -> Result<()> {
             .declare_subscriber(keys::robot_report("hoap"))
             .callback(move |s| {
                 if let Ok(r) = payload::decode_sample::<v1::ExecutionReport>(&s) {
-                    *lock(&tally).reports.entry(r.request_id).or_default() += 1;
+                    let status = v1::ExecutionStatus::try_from(r.status).map_or_else(
+                        |_| format!("status {}", r.status),
+                        |s| s.as_str_name().to_string(),
+                    );
+                    let mut t = lock(&tally);
+                    if !r.request_id.starts_with("soak-probe-") {
+                        *t.statuses.entry(status).or_default() += 1;
+                    }
+                    *t.reports.entry(r.request_id).or_default() += 1;
                 }
             })
             .await
             .map_err(|e| anyhow::anyhow!("{e}"))?
     };
-    tokio::time::sleep(Duration::from_millis(500)).await;
+    // The services must know these subscriptions before the first answer or report is due: a
+    // put query and a policy, sent until answered and reported (not counted).
+    probe(&main_session, &tally).await?;
+    let mut sessions = Vec::new();
+    for c in 0..args.clients {
+        let session = open(&args.connect).await?;
+        let (gets, puts) = client_keys(c);
+        wait_until_routed(&session, &gets, &puts).await?;
+        sessions.push(session);
+    }
 
     let started = Instant::now();
     let deadline = started + Duration::from_secs_f64(args.duration);
     let mut handles = Vec::new();
-    for c in 0..args.clients {
-        let session = open(&args.connect).await?;
+    for (c, session) in sessions.into_iter().enumerate() {
         handles.push(tokio::spawn(client_loop(
             c,
             session,
             fixtures.clone(),
             tally.clone(),
+            started,
             deadline,
         )));
     }
@@ -449,13 +565,21 @@ async fn main() -> Result<()> {
     );
     let names: Vec<String> = pids.iter().map(|(n, _)| format!("{n} RSS MB")).collect();
     println!("t (s)  ops   p50 ms  p99 ms  max ms  {}", names.join("  "));
+    // VmRSS once a second (the memory check compares medians of windows of these), latencies
+    // and operations per report window.
     let mut samples: Vec<(f64, Vec<u64>)> = Vec::new();
     let mut ops_before = 0usize;
     let mut window_p99 = Vec::new();
+    let mut next_report = args.window;
     while Instant::now() < deadline {
-        tokio::time::sleep(Duration::from_secs_f64(args.window)).await;
+        tokio::time::sleep(Duration::from_secs(1).min(deadline - Instant::now())).await;
         let t = started.elapsed().as_secs_f64();
         let rss: Vec<u64> = pids.iter().map(|(_, p)| rss_kb(*p).unwrap_or(0)).collect();
+        samples.push((t, rss.clone()));
+        if t + 1e-3 < next_report && Instant::now() < deadline {
+            continue;
+        }
+        next_report += args.window;
         let (mut lat, ops) = {
             let mut tl = lock(&tally);
             let lat: Vec<f64> = std::mem::take(&mut tl.window)
@@ -479,7 +603,6 @@ async fn main() -> Result<()> {
                 .join("  ")
         );
         ops_before = ops;
-        samples.push((t, rss));
     }
     for h in handles {
         h.await?;
@@ -537,6 +660,16 @@ async fn main() -> Result<()> {
         t.policies_sent.len(),
         t.faults.len()
     );
+    let mut statuses: Vec<_> = t.statuses.iter().collect();
+    statuses.sort();
+    println!(
+        "execution reports: {}",
+        statuses
+            .iter()
+            .map(|(s, n)| format!("{s} {n}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let finite: Vec<f64> = window_p99
         .iter()
         .copied()
@@ -548,21 +681,37 @@ async fn main() -> Result<()> {
         finite.iter().copied().fold(0.0, f64::max)
     );
     let warm = args.warmup * args.duration;
+    // Medians over windows of `span` seconds (at most 10 s, a quarter of the time after the
+    // warm-up), right after the warm-up and at the end: a leak shows as a steady rise between
+    // them, while a single sample taken during a burst of allocations does not move a median.
+    let span = (0.25 * (args.duration - warm)).min(10.0);
     for (i, (name, _)) in pids.iter().enumerate() {
-        let after: Vec<u64> = samples
+        let median_in = |from: f64, to: f64| {
+            let mut v: Vec<u64> = samples
+                .iter()
+                .filter(|(t, _)| *t >= from && *t <= to)
+                .map(|(_, r)| r[i])
+                .collect();
+            v.sort_unstable();
+            v.get(v.len() / 2).copied()
+        };
+        let (Some(first), Some(last)) = (
+            median_in(warm, warm + span),
+            median_in(args.duration - span, f64::INFINITY),
+        ) else {
+            continue;
+        };
+        let peak = samples
             .iter()
             .filter(|(t, _)| *t >= warm)
             .map(|(_, r)| r[i])
-            .collect();
-        let (Some(first), Some(last)) = (after.first(), after.last()) else {
-            continue;
-        };
-        let peak = after.iter().max().copied().unwrap_or(0);
-        let growth = (*last as f64 - *first as f64) / *first as f64;
+            .max()
+            .unwrap_or(0);
+        let growth = (last as f64 - first as f64) / first as f64;
         println!(
-            "{name}: VmRSS after warm-up {:.1} MB, at the end {:.1} MB (peak {:.1} MB): growth {:+.1} %",
-            *first as f64 / 1024.0,
-            *last as f64 / 1024.0,
+            "{name}: VmRSS after warm-up {:.1} MB, at the end {:.1} MB (medians of {span:.0} s; peak {:.1} MB): growth {:+.1} %",
+            first as f64 / 1024.0,
+            last as f64 / 1024.0,
             peak as f64 / 1024.0,
             growth * 100.0
         );

@@ -18,6 +18,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
 use zenoh::Session;
+use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 
 /// A running generalizer; dropping it stops it.
@@ -192,9 +193,7 @@ pub async fn serve_with_limits(
                                 &reply.result
                                 && !robot.is_empty()
                             {
-                                shared
-                                    .publish(&keys::robot_trajectory(&robot), format, policy)
-                                    .await;
+                                shared.hand_to_robot(&robot, format, policy).await;
                             }
                             reply
                         }
@@ -292,8 +291,7 @@ impl Shared {
         if let Some(v1::generalize_reply::Result::Policy(policy)) = &reply.result
             && !robot.is_empty()
         {
-            self.publish(&keys::robot_trajectory(&robot), format, policy)
-                .await;
+            self.hand_to_robot(&robot, format, policy).await;
         }
     }
 
@@ -315,16 +313,47 @@ impl Shared {
         }
     }
 
+    /// An answer on its policy key, with Zenoh's default congestion control for puts (Drop):
+    /// the answer goes to whoever subscribed, and a subscriber that does not read must not
+    /// stall the generalizer for every other client (Block would hold this task, and the
+    /// worker thread under it, for up to Zenoh's `wait_before_close` of 5 s per answer); a
+    /// subscriber that congests its own link loses answers on that link only.
     async fn publish<M: prost::Message + serde::Serialize>(
         &self,
         key: &str,
         format: Format,
         message: &M,
     ) {
+        self.put(key, format, message, CongestionControl::Drop)
+            .await;
+    }
+
+    /// A policy for `robot` on its trajectory key, with CongestionControl::Block: the agent
+    /// reports every policy it receives (executed, preempted or rejected), but one dropped on a
+    /// congested link would vanish without any report, after the requester was told it was
+    /// generalized. The subscriber is the robot's agent, a service, not any client.
+    async fn hand_to_robot(&self, robot: &str, format: Format, policy: &v1::Policy) {
+        self.put(
+            &keys::robot_trajectory(robot),
+            format,
+            policy,
+            CongestionControl::Block,
+        )
+        .await;
+    }
+
+    async fn put<M: prost::Message + serde::Serialize>(
+        &self,
+        key: &str,
+        format: Format,
+        message: &M,
+        congestion: CongestionControl,
+    ) {
         if let Err(e) = self
             .session
             .put(key, encode(format, message))
             .encoding(payload::encoding(format))
+            .congestion_control(congestion)
             .await
         {
             warn!(key, error = %e, "publish failed");
