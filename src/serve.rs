@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
+use dmplab_agents::{AgentConfig, RobotKind, ValidationBounds};
 use dmplab_common::{Limits, SessionArgs};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -114,17 +115,37 @@ pub struct AgentArgs {
     pub id: Option<String>,
     #[command(flatten)]
     pub limits: Limits,
+    /// Bounds on validating a received policy (tau, omega, ticks, wall time).
+    #[command(flatten)]
+    pub validation: ValidationBounds,
+}
+
+/// The configuration of the agent `id` on a `kind` robot with the command line's size limits
+/// and validation bounds; refuses bounds that fail [`ValidationBounds::check`] (an omega band
+/// upside down), so a bad flag stops the command before it opens a session.
+pub fn agent_config(
+    kind: RobotKind,
+    id: &str,
+    limits: &Limits,
+    validation: &ValidationBounds,
+) -> Result<AgentConfig> {
+    validation
+        .check()
+        .context("the agent's validation bounds (--max-tau, --min-omega, --max-omega, ...)")?;
+    let mut config = AgentConfig {
+        limits: limits.clone(),
+        ..AgentConfig::new(kind, id)
+    };
+    config.settings.validation = validation.clone();
+    Ok(config)
 }
 
 pub async fn agent(args: AgentArgs) -> Result<()> {
-    let kind = dmplab_agents::RobotKind::from_name(&args.robot)
+    let kind = RobotKind::from_name(&args.robot)
         .with_context(|| format!("unknown robot {}", args.robot))?;
     let id = args.id.unwrap_or_else(|| kind.name().to_string());
+    let config = agent_config(kind, &id, &args.limits, &args.validation)?;
     let session = open(&args.session).await?;
-    let config = dmplab_agents::AgentConfig {
-        limits: args.limits,
-        ..dmplab_agents::AgentConfig::new(kind, &id)
-    };
     let agent = dmplab_agents::serve(session.clone(), config).await?;
     eprintln!(
         "{} agent {id} listening on dmplab/robots/{id}/trajectory (Ctrl-C stops)",
@@ -133,4 +154,59 @@ pub async fn agent(args: AgentArgs) -> Result<()> {
     wait_for_ctrl_c().await?;
     agent.stop();
     session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        agent: AgentArgs,
+    }
+
+    fn parse(args: &[&str]) -> Result<AgentArgs, clap::Error> {
+        Cli::try_parse_from(
+            ["agent", "--robot", "hoap"]
+                .into_iter()
+                .chain(args.iter().copied()),
+        )
+        .map(|c| c.agent)
+    }
+
+    /// `dmplab agent`'s validation flags reach the agent's settings; without them the agent
+    /// runs on the default bounds.
+    #[test]
+    fn agent_validation_flags_fill_the_agent_settings() {
+        let args = parse(&["--max-tau", "5", "--max-validations-in-flight", "1"]).unwrap();
+        let config = agent_config(RobotKind::Hoap, "h1", &args.limits, &args.validation).unwrap();
+        assert_eq!(
+            config.settings.validation,
+            ValidationBounds {
+                max_tau: 5.0,
+                max_in_flight: 1,
+                ..ValidationBounds::DEFAULT
+            }
+        );
+        assert_eq!(config.id, "h1");
+        let args = parse(&[]).unwrap();
+        let config = agent_config(RobotKind::Hoap, "h1", &args.limits, &args.validation).unwrap();
+        assert_eq!(config.settings, RobotKind::Hoap.settings());
+    }
+
+    /// A non-positive bound is a clap error; an omega band upside down is refused by
+    /// `agent_config`, before any session is opened.
+    #[test]
+    fn bad_agent_validation_flags_are_refused() {
+        for bad in ["--max-tau=-1", "--validation-timeout=0"] {
+            let e = parse(&[bad]).err().expect(bad);
+            assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation, "{e}");
+        }
+        let args = parse(&["--min-omega", "300"]).unwrap();
+        let e = agent_config(RobotKind::Hoap, "h1", &args.limits, &args.validation)
+            .expect_err("min_omega 300 above the default max_omega 200");
+        assert!(format!("{e:#}").contains("min_omega = 300"), "{e:#}");
+    }
 }

@@ -4,11 +4,12 @@
 //! seed libraries on first start; the tour (`dmplab tour`) over Zenoh, its results shown; then
 //! it keeps serving until Ctrl-C.
 
-use crate::serve::{default_data_dir, default_instance, wait_for_ctrl_c};
+use crate::serve::{agent_config, default_data_dir, default_instance, wait_for_ctrl_c};
 use crate::tasks::print_seeded;
 use crate::tour::{self, Part};
 use anyhow::{Context, Result};
 use clap::Args;
+use dmplab_agents::ValidationBounds;
 use dmplab_client::{Client, seed};
 use dmplab_common::{Limits, SessionArgs, session};
 use std::path::PathBuf;
@@ -32,9 +33,16 @@ pub struct UpArgs {
     /// Size limits of every service.
     #[command(flatten)]
     pub limits: Limits,
+    /// Bounds on validating a received policy, the same for the three robot agents.
+    #[command(flatten)]
+    pub validation: ValidationBounds,
 }
 
 pub async fn run(mut args: UpArgs) -> Result<()> {
+    let agent_configs = dmplab_agents::RobotKind::ALL
+        .into_iter()
+        .map(|kind| agent_config(kind, kind.name(), &args.limits, &args.validation))
+        .collect::<Result<Vec<_>>>()?;
     if args.session.listen.is_empty() {
         args.session.listen.push(DEFAULT_LISTEN.into());
     }
@@ -67,11 +75,7 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
     )
     .await?;
     let mut agents = Vec::new();
-    for kind in dmplab_agents::RobotKind::ALL {
-        let config = dmplab_agents::AgentConfig {
-            limits: args.limits.clone(),
-            ..dmplab_agents::AgentConfig::new(kind, kind.name())
-        };
+    for config in agent_configs {
         agents.push(dmplab_agents::serve(session.clone(), config).await?);
     }
     eprintln!(
@@ -127,5 +131,23 @@ mod tests {
         assert_eq!(connect_to("tcp/0.0.0.0:7447"), "tcp/127.0.0.1:7447");
         assert_eq!(connect_to("tcp/[::]:7447"), "tcp/[::1]:7447");
         assert_eq!(connect_to("tcp/192.0.2.10:7447"), "tcp/192.0.2.10:7447");
+    }
+
+    /// `dmplab up` takes the agents' validation flags (one set for the three agents).
+    #[test]
+    fn up_takes_the_validation_flags() {
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            up: UpArgs,
+        }
+        let cli = Cli::try_parse_from(["up", "--max-omega", "50", "--max-ticks", "1000"]).unwrap();
+        assert_eq!(cli.up.validation.max_omega, 50.0);
+        assert_eq!(cli.up.validation.max_ticks, 1000);
+        let e = Cli::try_parse_from(["up", "--max-ticks", "0"])
+            .err()
+            .expect("0 ticks");
+        assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation, "{e}");
     }
 }

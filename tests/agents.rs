@@ -4,7 +4,7 @@
 //! teaching on the models of `dmplab-robots`).
 
 use dmp::{Example, Integrator, Policy, StartState};
-use dmplab_agents::{AgentConfig, RobotKind};
+use dmplab_agents::{AgentConfig, RobotKind, ValidationBounds};
 use dmplab_client::Client;
 use dmplab_client::reports::ReportCollector;
 use dmplab_client::seed;
@@ -40,14 +40,22 @@ impl Lab {
 }
 
 async fn lab(name: &str) -> Lab {
+    lab_with(name, ValidationBounds::DEFAULT).await
+}
+
+/// A lab whose agents validate policies within `validation` (what `dmplab agent`'s
+/// `--max-tau`, `--min-omega`, ... flags fill).
+async fn lab_with(name: &str, validation: ValidationBounds) -> Lab {
     let library = start_library(&tempdir(name), "lib").await;
     let lib_ep = library.endpoint.clone();
     let (generalizer, gen_session) = start_generalizer(&lib_ep, "gen").await;
     let agent_session = open(&[], std::slice::from_ref(&lib_ep)).await;
     let mut agents = Vec::new();
     for kind in RobotKind::ALL {
+        let mut config = AgentConfig::new(kind, kind.name());
+        config.settings.validation = validation.clone();
         agents.push(
-            dmplab_agents::serve(agent_session.clone(), AgentConfig::new(kind, kind.name()))
+            dmplab_agents::serve(agent_session.clone(), config)
                 .await
                 .unwrap(),
         );
@@ -247,6 +255,37 @@ async fn a_hostile_policy_is_refused_by_its_bound_and_the_next_one_executes() {
     assert!(e.message.contains("max_tau = 60 s"), "{}", e.message);
     let r = report(&lab, "valid").await;
     assert_eq!(status(&r), ExecutionStatus::Completed, "{}", r.message);
+}
+
+/// The bounds are the agent's configuration, not constants: with max_tau lowered to 0.1 s (as
+/// `--max-tau 0.1` sets it) the agent refuses a HOAP-3 reach that the default bound of 60 s
+/// admits (the test above executes such a reach), naming tau and the lowered bound.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_lowered_max_tau_refuses_a_policy_the_default_accepts() {
+    let lab = lab_with(
+        "lowered-tau",
+        ValidationBounds {
+            max_tau: 0.1,
+            ..ValidationBounds::DEFAULT
+        },
+    )
+    .await;
+    let examples = seed(&lab, seed::hoap_reach).await;
+    let q = &in_between(&examples, 1)[0];
+    let policy = request(&lab, "hoap-reach", q, "reach", "").await;
+    assert!(
+        policy.tau > 0.1 && policy.tau <= ValidationBounds::DEFAULT.max_tau,
+        "tau = {}",
+        policy.tau
+    );
+    publish_policy(&lab, "hoap", &policy).await;
+
+    let r = report(&lab, "reach").await;
+    assert_eq!(status(&r), ExecutionStatus::Rejected);
+    let e = r.error.unwrap();
+    assert_eq!(e.code, ErrorCode::InvalidArgument as i32);
+    assert_eq!(e.field, "tau");
+    assert!(e.message.contains("max_tau = 0.1 s"), "{}", e.message);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]

@@ -21,5 +21,6 @@ pub mod service;
 pub mod servo;
 
 pub use backend::{Backend, JointState, SimRobot};
+pub use plan::{InvalidBounds, ValidationBounds};
 pub use robot::{AgentSettings, RobotKind};
 pub use service::{AgentConfig, AgentService, serve, serve_with};

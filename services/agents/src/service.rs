@@ -118,12 +118,15 @@ pub async fn serve(session: Session, config: AgentConfig) -> anyhow::Result<Agen
 }
 
 /// Starts an agent driving `backend` (a real driver or [`SimRobot`]).
+/// Refuses an invalid robot id and validation bounds that fail
+/// [`ValidationBounds::check`](crate::plan::ValidationBounds::check) before it declares anything.
 pub async fn serve_with(
     session: Session,
     config: AgentConfig,
     mut backend: Box<dyn Backend>,
 ) -> anyhow::Result<AgentService> {
     keys::check_id("robot id", &config.id)?;
+    config.settings.validation.check()?;
     let kinematics = config.kind.kinematics();
     anyhow::ensure!(
         backend.dof() == kinematics.dof(),

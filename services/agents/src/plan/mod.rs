@@ -28,6 +28,9 @@ use dmplab_robots::{JointLimit, Kinematics};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+mod bounds;
+pub use bounds::{InvalidBounds, ValidationBounds};
+
 /// A validated policy, ready for the servo thread.
 #[derive(Debug, Clone)]
 pub struct Plan {
@@ -91,45 +94,6 @@ impl Rejection {
             limit: None,
             cancelled: false,
         })
-    }
-}
-
-/// What validation accepts and how much work it may do for one policy, so that a hostile
-/// policy is refused cheaply instead of holding the agent. Settable per agent
-/// ([`AgentSettings::validation`]); the defaults are what a lab running these robots would pick.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ValidationBounds {
-    /// Longest discrete movement accepted: tau at most this (s). Default 60 s.
-    pub max_tau: f64,
-    /// Slowest periodic frequency Omega accepted (rad/s). Default 0.1 rad/s (a 63 s period).
-    pub min_omega: f64,
-    /// Fastest periodic frequency Omega accepted (rad/s). Default 200 rad/s (32 Hz).
-    pub max_omega: f64,
-    /// Most periods of a periodic policy the rollout check integrates (the limit cycle repeats,
-    /// so later periods repeat these). Default 4, the default number executed.
-    pub max_validated_cycles: f64,
-    /// Most servo ticks one integration of the validation may take (the approach move, the
-    /// limit-cycle join, the rollout), checked before it starts. Default 300 000 (5 min at
-    /// 1 kHz, a few hundred milliseconds of work).
-    pub max_ticks: usize,
-    /// Wall time after which validation gives up and rejects the policy. Default 2 s.
-    pub timeout: Duration,
-    /// Most policies validated at once; a policy arriving when this many are in flight cancels
-    /// the oldest (which the newcomer would preempt anyway). Default 2.
-    pub max_in_flight: usize,
-}
-
-impl Default for ValidationBounds {
-    fn default() -> Self {
-        Self {
-            max_tau: 60.0,
-            min_omega: 0.1,
-            max_omega: 200.0,
-            max_validated_cycles: 4.0,
-            max_ticks: 300_000,
-            timeout: Duration::from_secs(2),
-            max_in_flight: 2,
-        }
     }
 }
 
