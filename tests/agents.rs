@@ -230,6 +230,15 @@ async fn bad_policies_are_rejected_with_their_reason() {
     );
 }
 
+/// Asserts `r` is a rejection with INVALID_ARGUMENT on tau whose message names `bound`.
+fn assert_refused_by_max_tau(r: &v1::ExecutionReport, bound: &str) {
+    assert_eq!(status(r), ExecutionStatus::Rejected);
+    let e = r.error.as_ref().expect("the rejection's error");
+    assert_eq!(e.code, ErrorCode::InvalidArgument as i32);
+    assert_eq!(e.field, "tau");
+    assert!(e.message.contains(bound), "{}", e.message);
+}
+
 /// A hostile policy (tau = 1e9 s, which would take a billion servo ticks to validate) is
 /// refused with INVALID_ARGUMENT naming tau and the agent's bound, and a valid policy sent right
 /// after it is executed.
@@ -247,12 +256,7 @@ async fn a_hostile_policy_is_refused_by_its_bound_and_the_next_one_executes() {
     publish_policy(&lab, "hoap", &hostile).await;
     publish_policy(&lab, "hoap", &valid).await;
 
-    let r = report(&lab, "hostile").await;
-    assert_eq!(status(&r), ExecutionStatus::Rejected);
-    let e = r.error.unwrap();
-    assert_eq!(e.code, ErrorCode::InvalidArgument as i32);
-    assert_eq!(e.field, "tau");
-    assert!(e.message.contains("max_tau = 60 s"), "{}", e.message);
+    assert_refused_by_max_tau(&report(&lab, "hostile").await, "max_tau = 60 s");
     let r = report(&lab, "valid").await;
     assert_eq!(status(&r), ExecutionStatus::Completed, "{}", r.message);
 }
@@ -280,12 +284,7 @@ async fn a_lowered_max_tau_refuses_a_policy_the_default_accepts() {
     );
     publish_policy(&lab, "hoap", &policy).await;
 
-    let r = report(&lab, "reach").await;
-    assert_eq!(status(&r), ExecutionStatus::Rejected);
-    let e = r.error.unwrap();
-    assert_eq!(e.code, ErrorCode::InvalidArgument as i32);
-    assert_eq!(e.field, "tau");
-    assert!(e.message.contains("max_tau = 0.1 s"), "{}", e.message);
+    assert_refused_by_max_tau(&report(&lab, "reach").await, "max_tau = 0.1 s");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
