@@ -12,4 +12,5 @@ export DMPLAB_FUZZ_CASES="${1:-100000}"
 export DMPLAB_FUZZ_SEED="${2:-20100503}"
 export DMPLAB_FUZZ_ENTRIES="${3:-}"
 export RUST_LOG="${RUST_LOG:-error}"
-time cargo test --locked --test fuzz -- --nocapture
+# --workspace: the same feature resolution as `cargo test --workspace`, so nothing is rebuilt.
+time cargo test --workspace --locked --test fuzz -- --nocapture
