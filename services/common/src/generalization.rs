@@ -240,12 +240,17 @@ pub fn hand_spread(jacobian: &[f64], goal_variance: &[f64]) -> Option<(Vec<f64>,
     if dof == 0 || jacobian.len() != 3 * dof || goal_variance.iter().any(|v| !v.is_finite()) {
         return None;
     }
+    // Each entry once, mirrored: (J_rd J_cd) s_d computed for both (r, c) and (c, r) would
+    // differ in the last bit with another multiplication order, and a covariance must be
+    // exactly symmetric.
     let mut cov = vec![0.0; 9];
     for r in 0..3 {
-        for c in 0..3 {
-            cov[3 * r + c] = (0..dof)
-                .map(|d| jacobian[r * dof + d] * goal_variance[d].max(0.0) * jacobian[c * dof + d])
+        for c in r..3 {
+            let entry: f64 = (0..dof)
+                .map(|d| jacobian[r * dof + d] * jacobian[c * dof + d] * goal_variance[d].max(0.0))
                 .sum();
+            cov[3 * r + c] = entry;
+            cov[3 * c + r] = entry;
         }
     }
     let spread = (cov[0] + cov[4] + cov[8]).max(0.0).sqrt();
@@ -393,6 +398,14 @@ mod tests {
         }
         assert!((spread - (0.17f64 + 0.36).sqrt()).abs() < 1e-15);
         assert!(hand_spread(&jacobian, &[f64::NAN, 0.0]).is_none());
+        // Exactly symmetric for any numbers (a covariance a client may factorise).
+        let awkward = [0.1, 1.0 / 3.0, -0.7, 2.0f64.sqrt(), 1e-3, -5.0 / 7.0];
+        let (cov, _) = hand_spread(&awkward, &[1.0 / 3.0, 0.3]).unwrap();
+        for r in 0..3 {
+            for c in 0..3 {
+                assert_eq!(cov[3 * r + c].to_bits(), cov[3 * c + r].to_bits());
+            }
+        }
         assert!(hand_spread(&jacobian[..4], &[0.01, 0.04]).is_none());
     }
 
