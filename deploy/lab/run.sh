@@ -617,8 +617,8 @@ verdict $? "kill -9 of replica gen-b1 during 200 queries by get: none unanswered
 start gen-b3 b $(run_as generalizer) "$(bin b dmplab)" generalizer -c "$(cfg b generalizer)" --instance gen-b3
 alive d 'dmplab/alive/generalizer/*' 2 || check FAIL "replica gen-b3 did not come up"
 sleep 0.5
-# By put, the benchmark counts every reply on the policy keys as an answer, an error reply too:
-# a probe on D checks that each of the 200 requests got an actual policy, and no error.
+# By put, the benchmark counts an answer only when it carries a policy; a probe on D checks the
+# same from its own subscription: each of the 200 requests got an actual policy, and no error.
 on d "$probe" policies "$(cfg d client)" reaching kill-put 200 30 >"$work/kill-put-policies.out" 2>&1 &
 policies_probe=$!
 for _ in $(seq 50); do
