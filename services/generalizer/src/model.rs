@@ -327,7 +327,12 @@ impl ModelCache {
 
     /// The model of `task`: the newest built (a rebuild of a stale one starts in the
     /// background), or, for a task without one, the first build's result.
+    /// A task name that is not an id is refused before anything is cached or fetched: it comes
+    /// from a payload (an agent's policy) and would make a key Zenoh cannot send (its transport
+    /// panics on a key longer than 65 535 bytes, found by the fuzz test).
     pub async fn get(&self, client: &Client, task: &str) -> BuildResult {
+        dmplab_proto::keys::check_id("task", task)
+            .map_err(|e| error(ErrorCode::InvalidArgument, e.to_string(), "task"))?;
         self.get_from(library_source(client), task).await
     }
 

@@ -233,6 +233,13 @@ pub fn prepare_cancellable(
         cancelled,
     };
     let policy = convert::policy_from_wire(wire).map_err(Rejection::wire)?;
+    // The task names the library the agent re-generalizes from when its target moves: a name
+    // that is not an id could never be fetched (and no generalizer sends one).
+    if !wire.task.is_empty()
+        && let Err(e) = dmplab_proto::keys::check_id("task", &wire.task)
+    {
+        return Err(Rejection::invalid(e.to_string(), "task"));
+    }
     check_timing(&policy, bounds)?;
     let periodic = matches!(policy, Policy::Periodic(_));
     if periodic && !robot.executes_periodic {

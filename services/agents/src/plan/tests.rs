@@ -167,6 +167,22 @@ fn invalid_field(r: Result<Plan, Box<Rejection>>) -> (String, String) {
     (e.field, e.message)
 }
 
+/// A policy whose task is not an id (70 000 characters, or a wildcard) is refused naming the
+/// task: the agent could never fetch that library to re-generalize; a valid name passes.
+#[test]
+fn a_policy_whose_task_is_not_an_id_is_rejected_naming_the_task() {
+    let start = JointState::at_rest(HOAP_START.to_vec());
+    for bad in ["x".repeat(70_000), "reach/*".to_string()] {
+        let mut p = reach([0.6, -0.3, 0.2, -1.0], 1.5);
+        p.task = bad;
+        let (field, _) = invalid_field(check(&p, &start, false));
+        assert_eq!(field, "task");
+    }
+    let mut p = reach([0.6, -0.3, 0.2, -1.0], 1.5);
+    p.task = "hoap-reach".into();
+    assert!(check(&p, &start, false).is_ok());
+}
+
 /// A discrete tau beyond max_tau is refused naming the field and the bound, before any
 /// rollout (tau = 1e9 s would otherwise take a billion ticks to validate).
 #[test]
