@@ -54,10 +54,17 @@ impl QueryHull {
     /// Euclidean distance from `q` to the hull (0 inside, and within the tolerance of
     /// [`QueryHull::contains`] on the border): how far a query extrapolates.
     pub fn distance(&self, q: &[f64]) -> f64 {
-        if self.contains(q) {
-            return 0.0;
-        }
         match self {
+            // In three or more dimensions the membership test is this distance: compute it once.
+            QueryHull::Points(points) => {
+                let d = hull_distance(points, q);
+                if d <= TOL * extent(points).max(1e-300) {
+                    0.0
+                } else {
+                    d
+                }
+            }
+            _ if self.contains(q) => 0.0,
             QueryHull::Interval { lo, hi } => (lo - q[0]).max(q[0] - hi).max(0.0),
             QueryHull::Polygon(v) => {
                 let q = [q[0], q[1]];
@@ -69,7 +76,6 @@ impl QueryHull {
                         .fold(f64::INFINITY, f64::min),
                 }
             }
-            QueryHull::Points(points) => hull_distance(points, q),
         }
     }
 }
