@@ -4,8 +4,11 @@
 //! The contract is what a position-controlled industrial or humanoid arm offers at its servo
 //! rate: read the joint state, command joint positions and velocities once per period, and say
 //! when a command breaks a limit. The agent never calls the backend from async code: only its
-//! servo thread does, once per tick.
+//! servo thread does, once per tick. A networked robot (`crate::ros2`) can lose its state
+//! stream: [`Backend::read`] then fails with a [`StateError`] and the servo ends the running
+//! execution as ABORTED with that reason instead of commanding from an old state.
 
+use crate::servo::Execution;
 use dmplab_robots::JointLimit;
 use std::time::Duration;
 
@@ -80,17 +83,37 @@ pub fn check_limits(
     None
 }
 
+/// Why the backend has no usable joint state: none has arrived yet, or the latest is older than
+/// the backend's bound. The message is the reason an aborted execution reports.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct StateError(pub String);
+
 /// A robot driven at a fixed servo period.
 pub trait Backend: Send {
     /// Number of joints (the length of every state and command).
     fn dof(&self) -> usize;
     fn limits(&self) -> &[JointLimit];
     fn servo_period(&self) -> Duration;
-    /// The measured joint state, written into `state` (allocation-free).
-    fn read(&mut self, state: &mut JointState);
+    /// The measured joint state, written into `state` (allocation-free). An error leaves
+    /// `state` as it was: the servo does not command from it.
+    fn read(&mut self, state: &mut JointState) -> Result<(), StateError>;
     /// Commands the joints for the next period. A command outside the limits is not executed:
     /// the robot holds its last legal command and the violation is returned.
     fn command(&mut self, position: &[f64], velocity: &[f64]) -> Result<(), LimitViolation>;
+    /// The state an execution that just completed reports, after its last command `commanded`.
+    /// A robot that tracks ideally is there already ([`Backend::read`], the default); a
+    /// networked one waits, bounded, for the state that shows the last command applied.
+    fn settle(&mut self, _commanded: &[f64], state: &mut JointState) -> Result<(), StateError> {
+        self.read(state)
+    }
+    /// The running execution's future changed: it started, or its goal or weights moved. Called
+    /// on the servo thread after the tick's command, with the execution as it stands (its next
+    /// [`Execution::advance`] gives the next tick's command) and the state it was commanded
+    /// from. A backend that executes whole trajectories (a ROS 2 joint_trajectory_controller)
+    /// or publishes the plan clones it here and rolls it out on its own thread; the default
+    /// ignores it.
+    fn execution_changed(&mut self, _execution: &Execution, _state: &JointState) {}
 }
 
 /// A simulated robot with ideal position tracking: each legal command is the joint state one
@@ -129,9 +152,10 @@ impl Backend for SimRobot {
         self.period
     }
 
-    fn read(&mut self, state: &mut JointState) {
+    fn read(&mut self, state: &mut JointState) -> Result<(), StateError> {
         state.position.clone_from(&self.state.position);
         state.velocity.clone_from(&self.state.velocity);
+        Ok(())
     }
 
     fn command(&mut self, position: &[f64], velocity: &[f64]) -> Result<(), LimitViolation> {
@@ -165,7 +189,7 @@ mod tests {
         let mut robot = SimRobot::new(limits(), Duration::from_millis(1), vec![0.0, 0.0]);
         let mut s = JointState::at_rest(vec![0.0; 2]);
         robot.command(&[0.5, -0.5], &[1.0, -1.0]).unwrap();
-        robot.read(&mut s);
+        robot.read(&mut s).unwrap();
         assert_eq!(s.position, vec![0.5, -0.5]);
         let err = robot.command(&[0.5, 1.5], &[0.0, 0.0]).unwrap_err();
         assert_eq!(
@@ -177,7 +201,7 @@ mod tests {
             (err.joint, err.kind, err.bound),
             (0, LimitKind::Velocity, -2.0)
         );
-        robot.read(&mut s);
+        robot.read(&mut s).unwrap();
         assert_eq!(
             s.position,
             vec![0.5, -0.5],

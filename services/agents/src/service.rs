@@ -137,7 +137,9 @@ pub async fn serve_with(
     );
     let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
     let mut state = JointState::at_rest(vec![0.0; backend.dof()]);
-    backend.read(&mut state);
+    backend
+        .read(&mut state)
+        .map_err(|e| anyhow::anyhow!("the robot's joint state: {e}"))?;
     let snapshot = Arc::new(Mutex::new(Snapshot {
         state,
         busy: false,

@@ -68,6 +68,7 @@ pub struct Servo {
     pub snapshot: Arc<Mutex<Snapshot>>,
 }
 
+#[derive(Clone)]
 enum Stage {
     /// The move onto the DMP's start (`plan.approach`); `t` counts from its beginning.
     Approach {
@@ -77,7 +78,9 @@ enum Stage {
 }
 
 /// One execution on the servo thread: the approach move, then the DMP. Public for the servo
-/// benchmark; agents drive it through [`Servo`].
+/// benchmark and for backends that roll an execution out ahead of the servo
+/// ([`Execution::rollout`]); agents drive it through [`Servo`].
+#[derive(Clone)]
 pub struct Execution {
     plan: Box<Plan>,
     stage: Stage,
@@ -102,6 +105,10 @@ pub struct Execution {
     regeneralize_us: f64,
     /// Servo ticks executed.
     ticks: u64,
+    /// Bumped whenever the future of the execution changes (goal moved, weights swapped);
+    /// `announced` is the revision the backend was last told of.
+    revision: u64,
+    announced: u64,
 }
 
 impl Servo {
@@ -111,7 +118,9 @@ impl Servo {
         let dt = period.as_secs_f64();
         let dof = self.backend.dof();
         let mut state = JointState::at_rest(vec![0.0; dof]);
-        self.backend.read(&mut state);
+        // The agent checked at start that the backend has a state; should it have gone since,
+        // the first execution's first tick aborts on it.
+        let _ = self.backend.read(&mut state);
         let mut command = state.position.clone();
         let mut velocity = vec![0.0; dof];
         let feedback_every = ((1.0 / self.feedback_hz.max(1e-3)) / dt).round().max(1.0) as u64;
@@ -156,6 +165,7 @@ impl Servo {
                             && let Stage::Moving(m) = &mut e.stage
                             && m.set_weights(weights).is_ok()
                         {
+                            e.revision += 1;
                             e.weights_query = query;
                             e.regeneralizations += 1;
                             e.regeneralize_us += compute_us;
@@ -164,13 +174,23 @@ impl Servo {
                 }
             }
 
-            self.backend.read(&mut state);
+            let fresh = self.backend.read(&mut state);
+            if let (Some(_), Err(reason)) = (&active, &fresh) {
+                // No command from an old or missing state: the robot holds its last one.
+                let e = active.take().expect("active execution");
+                let message = format!("aborted: {reason}");
+                self.finish(e, &state, ExecutionStatus::Aborted, &message);
+            }
             if let Some(e) = active.as_mut() {
                 let done = e.advance(dt, &state, &mut command, &mut velocity);
                 if let Err(v) = self.backend.command(&command, &velocity) {
                     let e = active.take().expect("active execution");
                     self.abort_on_limit(e, &state, v);
                 } else {
+                    if e.announced != e.revision {
+                        e.announced = e.revision;
+                        self.backend.execution_changed(e, &state);
+                    }
                     if e.plan.outcome != Outcome::None {
                         e.observe(&*self.kinematics, &command, &velocity);
                     }
@@ -181,8 +201,13 @@ impl Servo {
                     }
                     if done {
                         let e = active.take().expect("active execution");
-                        self.backend.read(&mut state);
-                        self.finish(e, &state, ExecutionStatus::Completed, "");
+                        match self.backend.settle(&command, &mut state) {
+                            Ok(()) => self.finish(e, &state, ExecutionStatus::Completed, ""),
+                            Err(reason) => {
+                                let message = format!("aborted after the last command: {reason}");
+                                self.finish(e, &state, ExecutionStatus::Aborted, &message);
+                            }
+                        }
                     }
                 }
             }
@@ -382,6 +407,8 @@ impl Execution {
             regeneralizations: 0,
             regeneralize_us: 0.0,
             ticks: 0,
+            revision: 1,
+            announced: 0,
             plan,
         })
     }
@@ -429,8 +456,9 @@ impl Execution {
             self.query_changed = false;
             if let Some(model) = &self.plan.goal_model
                 && model.predict_mean_into(&self.query, &mut self.goal).is_ok()
+                && motion.set_goal(&self.goal).is_ok()
             {
-                let _ = motion.set_goal(&self.goal);
+                self.revision += 1;
             }
         }
         motion.step();
@@ -439,6 +467,40 @@ impl Execution {
             velocity[j] = motion.velocity()[d];
         }
         motion.time() >= self.plan.duration - 0.5 * dt
+    }
+
+    /// The request this execution runs.
+    pub fn request_id(&self) -> &str {
+        &self.plan.request_id
+    }
+
+    /// The robot joints the policy drives (the others hold their position).
+    pub fn joints(&self) -> &[usize] {
+        &self.plan.joints
+    }
+
+    /// Rolls the rest of this execution out as the servo will run it if nothing changes (no
+    /// new goal, no new weights), from `state` (the joints the policy does not drive hold
+    /// their positions there): `visit(k, position, velocity)` for the commands of the next
+    /// ticks, k = 1, 2, ..., up to the end of the movement or `max_ticks`. Returns the number of
+    /// ticks visited. Allocates: call it off the servo thread, on a clone.
+    pub fn rollout(
+        mut self,
+        dt: f64,
+        state: &JointState,
+        max_ticks: usize,
+        mut visit: impl FnMut(usize, &[f64], &[f64]),
+    ) -> usize {
+        let mut command = state.position.clone();
+        let mut velocity = vec![0.0; command.len()];
+        for k in 1..=max_ticks {
+            let done = self.advance(dt, state, &mut command, &mut velocity);
+            visit(k, &command, &velocity);
+            if done {
+                return k;
+            }
+        }
+        max_ticks
     }
 
     /// Task measurements that need the state of every tick: the release of a throw, the lowest
