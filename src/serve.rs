@@ -118,6 +118,13 @@ pub struct AgentArgs {
     /// Bounds on validating a received policy (tau, omega, ticks, wall time).
     #[command(flatten)]
     pub validation: ValidationBounds,
+    /// The robot driver: sim (the simulated robot) or ros2 (a ROS 2 robot running
+    /// ros2_control on rmw_zenoh, reached through this session; see docs/ros2.md).
+    #[arg(long, value_parser = ["sim", "ros2"], default_value = "sim")]
+    pub backend: String,
+    /// Where the ROS 2 robot is and how to command it (--backend ros2).
+    #[command(flatten)]
+    pub ros2: dmplab_agents::ros2::Ros2Args,
 }
 
 /// The configuration of the agent `id` on a `kind` robot with the command line's size limits
@@ -146,7 +153,13 @@ pub async fn agent(args: AgentArgs) -> Result<()> {
     let id = args.id.unwrap_or_else(|| kind.name().to_string());
     let config = agent_config(kind, &id, &args.limits, &args.validation)?;
     let session = open(&args.session).await?;
-    let agent = dmplab_agents::serve(session.clone(), config).await?;
+    let agent = match args.backend.as_str() {
+        "ros2" => {
+            let backend = ros2_backend(&session, &args.ros2, kind).await?;
+            dmplab_agents::serve_with(session.clone(), config, Box::new(backend)).await?
+        }
+        _ => dmplab_agents::serve(session.clone(), config).await?,
+    };
     eprintln!(
         "{} agent {id} listening on dmplab/robots/{id}/trajectory (Ctrl-C stops)",
         kind.name()
@@ -154,6 +167,24 @@ pub async fn agent(args: AgentArgs) -> Result<()> {
     wait_for_ctrl_c().await?;
     agent.stop();
     session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// Connects to the ROS 2 robot (blocking: it waits for the first joint state).
+async fn ros2_backend(
+    session: &zenoh::Session,
+    args: &dmplab_agents::ros2::Ros2Args,
+    kind: RobotKind,
+) -> Result<dmplab_agents::ros2::Ros2Backend> {
+    use dmplab_agents::ros2::{JointMap, Ros2Backend};
+    let path = args
+        .joint_map
+        .as_ref()
+        .context("--backend ros2 needs --joint-map FILE: the controller's joints in its order")?;
+    let map = JointMap::read(path)?;
+    let (session, args) = (session.clone(), args.clone());
+    tokio::task::spawn_blocking(move || Ros2Backend::connect(&session, &args, &map, kind))
+        .await?
+        .context("connecting to the ROS 2 robot")
 }
 
 #[cfg(test)]

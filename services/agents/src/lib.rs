@@ -4,7 +4,7 @@
 //! report per request.
 //!
 //! Module map: `robot` (which robot: model, servo rate, settings), `backend` (the driver trait
-//! and the simulated robot), `plan` (validation of a received policy, off the servo thread, bounded), `intake` (the
+//! and the simulated robot), `ros2` (the backend of a ROS 2 robot on rmw_zenoh), `plan` (validation of a received policy, off the servo thread, bounded), `intake` (the
 //! order validated policies reach the servo thread in),
 //! `servo` (the real-time loop, stepping a `dmp::PolicyStepper`), `evaluate` (task
 //! outcomes: reach error, ball landing, drum height), `service` (the Zenoh shell; it embeds the
@@ -17,10 +17,11 @@ pub mod evaluate;
 pub mod intake;
 pub mod plan;
 pub mod robot;
+pub mod ros2;
 pub mod service;
 pub mod servo;
 
-pub use backend::{Backend, JointState, SimRobot};
+pub use backend::{Backend, JointState, SimRobot, StateError};
 pub use plan::{InvalidBounds, ValidationBounds};
 pub use robot::{AgentSettings, RobotKind};
 pub use service::{AgentConfig, AgentService, serve, serve_with};
