@@ -6,7 +6,7 @@ use crate::wire_error;
 use anyhow::{Result, bail};
 use clap::Args;
 use dmplab_client::seed::{self, Seeded};
-use dmplab_client::{Client, import};
+use dmplab_client::{Client, import, rosbag};
 use dmplab_common::SessionArgs;
 use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::v1;
@@ -17,7 +17,8 @@ use std::path::PathBuf;
 pub struct ImportArgs {
     #[command(flatten)]
     pub session: SessionArgs,
-    /// Demonstration files (.csv or .json; see docs/keyspace.md for the formats).
+    /// Demonstration files (.csv or .json; see docs/keyspace.md for the formats) or rosbag2
+    /// bags (a bag directory, an .mcap or a .db3 file; see docs/ros2.md).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// The task to store them in.
@@ -26,6 +27,86 @@ pub struct ImportArgs {
     /// Movement kind of a new task (discrete or periodic); default: from the files.
     #[arg(long, value_parser = ["discrete", "periodic"])]
     pub kind: Option<String>,
+    /// Bags: the sensor_msgs/msg/JointState topic.
+    #[arg(long, default_value = "/joint_states")]
+    pub topic: String,
+    /// Bags: the joints, comma-separated, in DOF order (default: the task's DOF names, else
+    /// every joint of the first message in its order); `robot_name=dof_name` stores a joint
+    /// under another name (e.g. `pa10_s2=S2`, the model's name an agent maps policies by).
+    #[arg(long, value_delimiter = ',')]
+    pub joints: Vec<String>,
+    /// Bags: start of a window (s from the first message on the topic); each --start/--end
+    /// pair is one demonstration (default: the whole bag).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub start: Vec<f64>,
+    /// Bags: end of a window (s from the first message on the topic).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub end: Vec<f64>,
+    /// Bags: the query of every demonstration (numbers separated by commas or spaces).
+    #[arg(long, allow_hyphen_values = true)]
+    pub query: Option<String>,
+    /// Bags: the topic whose last geometry_msgs/msg/PointStamped or PoseStamped (in the
+    /// window) is the query.
+    #[arg(long)]
+    pub query_topic: Option<String>,
+    /// Print the batch that would be stored (proto3 JSON) instead of storing it; opens no
+    /// session (the joints then default to the bag's).
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+/// The bag options of the command line; the joints default to the task's DOF names.
+async fn bag_options(args: &ImportArgs, client: Option<&Client>) -> Result<rosbag::BagOptions> {
+    let windows = match (args.start.len(), args.end.len()) {
+        (0, 0) => Vec::new(),
+        (_, 0) => args.start.iter().map(|&s| (s, f64::MAX)).collect(),
+        (0, _) => args.end.iter().map(|&e| (0.0, e)).collect(),
+        (a, b) if a == b => args
+            .start
+            .iter()
+            .copied()
+            .zip(args.end.iter().copied())
+            .collect(),
+        (a, b) => bail!("{a} --start but {b} --end: give them in pairs"),
+    };
+    let query = match &args.query {
+        None => Vec::new(),
+        Some(q) => q
+            .split(|c: char| c == ',' || c.is_whitespace())
+            .filter(|t| !t.is_empty())
+            .map(|t| {
+                t.parse::<f64>()
+                    .map_err(|_| anyhow::anyhow!("--query: {t:?} is not a number"))
+            })
+            .collect::<Result<_>>()?,
+    };
+    let (joints, dof_names): (Vec<String>, Vec<String>) = match client {
+        // An existing task's DOF names; a new task takes the bag's joints.
+        Some(client) if args.joints.is_empty() => {
+            let names = client
+                .snapshot(&args.task)
+                .await
+                .map(|s| s.config.map(|c| c.dof_names).unwrap_or_default())
+                .unwrap_or_default();
+            (names, Vec::new())
+        }
+        _ => args
+            .joints
+            .iter()
+            .map(|j| match j.split_once('=') {
+                Some((robot, dof)) => (robot.trim().to_string(), dof.trim().to_string()),
+                None => (j.trim().to_string(), j.trim().to_string()),
+            })
+            .unzip(),
+    };
+    Ok(rosbag::BagOptions {
+        topic: args.topic.clone(),
+        joints,
+        dof_names,
+        windows,
+        query,
+        query_topic: args.query_topic.clone(),
+    })
 }
 
 #[derive(Args)]
@@ -49,6 +130,14 @@ pub struct SeedArgs {
 }
 
 pub async fn import(args: ImportArgs) -> Result<()> {
+    let client = match args.dry_run {
+        true => None,
+        false => Some(Client::new(open(&args.session).await?)),
+    };
+    let bags = match args.files.iter().any(|f| rosbag::is_bag(f)) {
+        true => Some(bag_options(&args, client.as_ref()).await?),
+        false => None,
+    };
     let bar = ProgressBar::new(args.files.len() as u64).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} files {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
@@ -56,12 +145,18 @@ pub async fn import(args: ImportArgs) -> Result<()> {
     let (mut demos, mut origin, mut failures) = (Vec::new(), Vec::new(), Vec::new());
     for file in &args.files {
         bar.set_message(file.display().to_string());
-        match import::read_file(file) {
+        let read = match &bags {
+            Some(options) if rosbag::is_bag(file) => {
+                rosbag::read_bag(file, options).map_err(|e| e.to_string())
+            }
+            _ => import::read_file(file).map_err(|e| format!("{}: {e}", file.display())),
+        };
+        match read {
             Ok(ds) => {
                 origin.extend(std::iter::repeat_n(file.clone(), ds.len()));
                 demos.extend(ds);
             }
-            Err(e) => failures.push(format!("{}: {e}", file.display())),
+            Err(e) => failures.push(e),
         }
         bar.inc(1);
     }
@@ -90,7 +185,10 @@ pub async fn import(args: ImportArgs) -> Result<()> {
         }),
         replace_config: false,
     };
-    let client = Client::new(open(&args.session).await?);
+    let Some(client) = client else {
+        println!("{}", String::from_utf8_lossy(&encode(Format::Json, &batch)));
+        return Ok(());
+    };
     match client.store(&batch).await {
         Ok(ack) => {
             println!(

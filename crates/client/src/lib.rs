@@ -1,6 +1,7 @@
 //! The Rust client of the dmplab services, shared by the `dmplab` CLI, the cross-service tests
 //! and the benches: the typed [`Client`] over Zenoh (the generalizer and the robot agents fetch
-//! task snapshots with it too), reading demonstration files ([`import`]), collecting execution
+//! task snapshots with it too), reading demonstration files ([`import`]) and rosbag2 recordings
+//! ([`rosbag`]), collecting execution
 //! reports ([`reports`]) and a load generator ([`load`]).
 //!
 //! With the `sim` feature, the content made by simulation: the [`seed`] catalogue (the task
@@ -12,6 +13,7 @@ pub mod client;
 pub mod import;
 pub mod load;
 pub mod reports;
+pub mod rosbag;
 #[cfg(feature = "sim")]
 pub mod seed;
 #[cfg(feature = "sim")]
