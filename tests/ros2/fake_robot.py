@@ -10,7 +10,13 @@ It behaves like a robot whose controller manager runs on rmw_zenoh (Jazzy or Kil
   (`<ns>/forward_position_controller/commands`, `std_msgs/msg/Float64MultiArray`) and a
   `joint_trajectory_controller` (`<ns>/joint_trajectory_controller/joint_trajectory`,
   `trajectory_msgs/msg/JointTrajectory`), decoding what they receive with rosbags' CDR;
-- a liveliness subscriber on the domain's graph that records every token it sees.
+- a liveliness subscriber on the domain's graph that records every token it sees;
+- with `follow=True`, it moves: each Float64MultiArray becomes its new state at once (a stiff
+  position-controlled arm), published straight away, and the newest JointTrajectory is followed
+  by its stamp (sample and hold: the last point whose time has come); `start_following`
+  publishes the state periodically, `pause_states` stops it (a robot whose state stream died);
+- subscriptions of a viewer (rviz, PlotJuggler) on `<ns>/dmplab/planned_trajectory` and
+  `<ns>/dmplab/commanded`.
 
 `python fake_robot.py --listen tcp/127.0.0.1:7447` runs it standalone.
 """
@@ -69,6 +75,9 @@ class FakeRobot:
         distro: str = "jazzy",
         domain: int = 0,
         keyed_attachments: bool = False,
+        initial: list[float] | None = None,
+        follow: bool = False,
+        connect: str | None = None,
     ) -> None:
         """`keyed_attachments` makes it an early Jazzy robot (rmw_zenoh_cpp 0.2.0-0.2.3)."""
         self.encode_attachment = (
@@ -78,8 +87,13 @@ class FakeRobot:
         self.namespace = namespace
         self.joints = joints
         self.domain = domain
-        self.lock = threading.Lock()
-        self.session = zenoh.open(session_config(listen=listen))
+        self.lock = threading.RLock()
+        self.follow = follow
+        self.state = list(initial) if initial is not None else [0.0] * len(joints)
+        self.trajectory: tuple[int, object] | None = None  # (start ns, message)
+        self.states_on = threading.Event()
+        self.states_on.set()
+        self.session = zenoh.open(session_config(listen=listen, connect=connect))
         self.zid = str(self.session.zid())
         self.graph: dict[str, bool] = {}  # token -> alive
         self._graph_sub = self.session.liveliness().declare_subscriber(
@@ -102,9 +116,11 @@ class FakeRobot:
         self.trajectories = self._endpoint(
             "MS", "joint_trajectory_controller/joint_trajectory", JOINT_TRAJECTORY
         )
+        self.planned = self._endpoint("MS", "dmplab/planned_trajectory", JOINT_TRAJECTORY)
+        self.commanded = self._endpoint("MS", "dmplab/commanded", JOINT_STATE)
         self._subs = [
             self.session.declare_subscriber(ep.key, self._on_sample(ep))
-            for ep in (self.commands, self.trajectories)
+            for ep in (self.commands, self.trajectories, self.planned, self.commanded)
         ]
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -147,8 +163,45 @@ class FakeRobot:
                 rec = Received(str(sample.key_expr), attachment, None, repr(e))
             with self.lock:
                 ep.received.append(rec)
+                if self.follow and rec.message is not None:
+                    if ep is self.commands:
+                        self.state = [float(v) for v in rec.message.data]
+                        self._publish_current()
+                    elif ep is self.trajectories:
+                        stamp = rec.message.header.stamp
+                        start = stamp.sec * 10**9 + stamp.nanosec
+                        self.trajectory = (start or time.time_ns(), rec.message)
 
         return callback
+
+    def _publish_current(self) -> None:
+        """Publishes the state (following the trajectory, if any), unless paused."""
+        with self.lock:
+            if self.trajectory is not None:
+                start, traj = self.trajectory
+                now = time.time_ns()
+                for point in traj.points:
+                    d = point.time_from_start
+                    if start + d.sec * 10**9 + d.nanosec > now:
+                        break
+                    by_name = dict(zip(traj.joint_names, point.positions))
+                    self.state = [float(by_name.get(j, q)) for j, q in zip(self.joints, self.state)]
+            if self.states_on.is_set():
+                self.publish_state(self.state)
+
+    def start_following(self, period_s: float = 0.002) -> None:
+        """Publishes the robot's state every `period_s` from a thread."""
+
+        def run() -> None:
+            while not self._stop.is_set():
+                self._publish_current()
+                time.sleep(period_s)
+
+        self._thread = threading.Thread(target=run, daemon=True)
+        self._thread.start()
+
+    def pause_states(self) -> None:
+        self.states_on.clear()
 
     def publish_state(self, positions: list[float]) -> int:
         """One JointState with a valid attachment; returns its sequence number."""
