@@ -83,7 +83,10 @@ def offline_rollout(dmplab: Path, tmp: Path, p: dict) -> list[list[float]]:
 class Agent:
     """`dmplab agent --robot arm --backend ros2` connected to the robot's endpoint."""
 
-    def __init__(self, dmplab: Path, tmp: Path, session: list[str], mode: str, *extra: str):
+    def __init__(self, dmplab: Path, tmp: Path, session: list[str], mode: str, *extra: str, max_age: str = "0.5"):
+        """`max_age`: states may be 0.5 s old, not the 50 ms default, so a Python robot that
+        stalls on a loaded CI machine does not abort the functional tests; the stale-state test
+        runs with 50 ms."""
         joint_map = tmp / "joints.map"
         joint_map.write_text(
             "# forward_position_controller joints\n"
@@ -97,6 +100,7 @@ class Agent:
                 "--joint-map", str(joint_map),
                 # The fake robot tracks exactly: report the state equal to the last command.
                 "--ros-settle-tolerance", "1e-12", "--ros-settle-timeout", "2",
+                "--ros-max-state-age", max_age,
                 *session, "--no-multicast-scouting", *extra,
             ],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -112,12 +116,12 @@ class Agent:
         return self.proc.stderr.read()
 
 
-def run(dmplab, tmp_path, free_port, mode, *extra, initial=INITIAL, joints=CONTROLLER, streaming=True):
+def run(dmplab, tmp_path, free_port, mode, *extra, initial=INITIAL, joints=CONTROLLER, streaming=True, max_age="0.5"):
     robot_endpoint = f"tcp/127.0.0.1:{free_port}"
     robot = FakeRobot(robot_endpoint, namespace=NAMESPACE, joints=tuple(joints), initial=initial, follow=True)
     if streaming:
         robot.start_following(0.002)
-    agent = Agent(dmplab, tmp_path, ["-e", robot_endpoint, "-l", f"tcp/127.0.0.1:{_port()}"], mode, *extra)
+    agent = Agent(dmplab, tmp_path, ["-e", robot_endpoint, "-l", f"tcp/127.0.0.1:{_port()}"], mode, *extra, max_age=max_age)
     return robot, agent
 
 
@@ -234,7 +238,7 @@ def test_stream_mode_executes_the_offline_rollout(dmplab, tmp_path, free_port, j
         p = policy("py-stream")
         client.send(p)
         report = client.report("py-stream")
-        assert report["status"] == "EXECUTION_STATUS_COMPLETED", report
+        assert report["status"] == "EXECUTION_STATUS_COMPLETED", report.get("message")
     finally:
         if client:
             client.close()
@@ -288,7 +292,7 @@ def test_trajectory_mode_sends_the_rollout_and_replaces_it_when_the_goal_moves(d
         time.sleep(0.2)
         client.target(2.0)  # the object moved: the goal follows through the goal model
         report = client.report("py-traj")
-        assert report["status"] == "EXECUTION_STATUS_COMPLETED", report
+        assert report["status"] == "EXECUTION_STATUS_COMPLETED", report.get("message")
     finally:
         if client:
             client.close()
@@ -321,7 +325,7 @@ def test_trajectory_mode_sends_the_rollout_and_replaces_it_when_the_goal_moves(d
 
 
 def test_a_stale_joint_state_aborts(dmplab, tmp_path, free_port, jazzy):
-    robot, agent = run(dmplab, tmp_path, free_port, "stream")
+    robot, agent = run(dmplab, tmp_path, free_port, "stream", max_age="0.05")
     client = None
     try:
         wait_ready(robot, agent, ["NN", "MP /pa10/forward_position_controller/commands"])
@@ -389,7 +393,7 @@ def test_through_a_router_with_the_agent_as_its_client(dmplab, tmp_path, free_po
         agent.stop()
         robot.close()
         router.close()
-    assert report["status"] == "EXECUTION_STATUS_COMPLETED", report
+    assert report["status"] == "EXECUTION_STATUS_COMPLETED", report.get("message")
     rollout = offline_rollout(dmplab, tmp_path, p)
     assert [report["finalJoints"][j] for j in DRIVEN] == pytest.approx(rollout[-1], abs=1e-9)
     assert robot.commands.received and all(r.error is None for r in robot.commands.received)

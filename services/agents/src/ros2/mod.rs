@@ -71,7 +71,7 @@ pub struct Ros2Args {
     #[arg(long = "ros-namespace", value_name = "NS", default_value = "/")]
     pub namespace: String,
     /// stream: a Float64MultiArray per servo tick; trajectory: JointTrajectory messages.
-    #[arg(long = "ros-mode", value_enum, default_value_t = Mode::Stream)]
+    #[arg(id = "ros_mode", long = "ros-mode", value_enum, default_value_t = Mode::Stream)]
     pub mode: Mode,
     /// The controller's joints in its order, one per line (`robot_name = model_name` where they
     /// differ; see the agents' `ros2::joint_map` docs). Required with --backend ros2.
