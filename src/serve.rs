@@ -124,7 +124,7 @@ pub struct AgentArgs {
     pub backend: String,
     /// Where the ROS 2 robot is and how to command it (--backend ros2).
     #[command(flatten)]
-    pub ros2: dmplab_agents::ros2::Ros2Args,
+    pub ros2: Box<dmplab_agents::ros2::Ros2Args>,
 }
 
 /// The configuration of the agent `id` on a `kind` robot with the command line's size limits
