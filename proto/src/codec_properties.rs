@@ -43,6 +43,7 @@ fn demonstration() -> v1::Demonstration {
         phase_offset: 0.0,
         extras: vec![0.25],
         metadata: HashMap::from([("source".to_string(), "test".to_string())]),
+        orientations: vec![1.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.5, 0.5, 0.0, 1.0, 0.0, 0.0],
     }
 }
 
@@ -67,6 +68,9 @@ fn config_message() -> v1::TaskConfig {
         extrapolation: v1::ExtrapolationPolicy::Reject as i32,
         extrapolation_margin: 0.5,
         kinematics: "cbi-arm".into(),
+        max_orientation_step: 0.25,
+        max_goal_spread: 2.0,
+        orientation_margin: 0.05,
     }
 }
 
@@ -102,6 +106,9 @@ fn policy() -> v1::Policy {
         y0: vec![0.0],
         extras: vec![],
         extra_names: vec![],
+        orientation_weights: vec![0.5, -1.5, 2.5],
+        goal_orientation: vec![0.5, 0.5, 0.5, 0.5],
+        start_orientation: vec![1.0, 0.0, 0.0, 0.0],
         provenance: Some(v1::Provenance {
             library_version: 7,
             used: vec![v1::ExampleWeight {
@@ -124,6 +131,14 @@ fn policy() -> v1::Policy {
                 beyond_margin: true,
                 warning: "outside".into(),
                 ..Default::default()
+            }),
+            orientation: Some(v1::OrientationUncertainty {
+                reference: vec![1.0, 0.0, 0.0, 0.0],
+                tangent_variance: vec![1e-4, 2e-4, 3e-4],
+                tangent_sd: vec![1e-2, 1.4e-2, 1.7e-2],
+                offset: 0.3,
+                spread: 0.4,
+                within_spread: true,
             }),
             ..Default::default()
         }),

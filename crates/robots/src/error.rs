@@ -21,6 +21,18 @@ pub enum Error {
         "inverse kinematics did not converge: {residual:.3e} m from the target after {iterations} iterations"
     )]
     IkNotConverged { residual: f64, iterations: usize },
+    /// Damped least squares did not bring the end effector to the target pose.
+    #[error(
+        "pose inverse kinematics did not converge: {position:.3e} m and {orientation:.3e} rad from the target after {iterations} iterations"
+    )]
+    PoseIkNotConverged {
+        position: f64,
+        orientation: f64,
+        iterations: usize,
+    },
+    /// The kinematic model knows the hand's position only, not its orientation.
+    #[error("the kinematic model has no end-effector orientation")]
+    NoOrientation,
     /// A generated movement would exceed a joint's velocity limit.
     #[error("joint {joint}: |velocity| {velocity:.3} rad/s exceeds the limit {limit:.3} rad/s")]
     VelocityLimit {

@@ -13,7 +13,7 @@
 //! throwing chain of the PA-10, the 4-DOF reaching arm of HOAP-3).
 
 use crate::error::{Result, check_len};
-use nalgebra::{Isometry3, Matrix3xX, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3xX, Matrix6xX, Translation3, Unit, UnitQuaternion, Vector3};
 
 /// Position range (rad) and speed limit (rad/s) of one joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,6 +65,16 @@ pub trait Kinematics: Send + Sync {
     /// once).
     fn forward_and_jacobian(&self, q: &[f64]) -> (Vector3<f64>, Matrix3xX<f64>) {
         (self.forward(q), self.jacobian(q))
+    }
+
+    /// The end-effector pose (position and orientation) in the base frame and its 6 x dof
+    /// geometric Jacobian (rows 0-2 the linear velocity `z_i x (p_ee - p_i)`, rows 3-5 the
+    /// angular velocity `z_i`, base frame), for models that know the hand's orientation (serial
+    /// chains); `None` for a model of the hand's position only. Pose (Cartesian) policies need it
+    /// ([`crate::pose_ik`]).
+    fn pose_and_jacobian(&self, q: &[f64]) -> Option<(Isometry3<f64>, Matrix6xX<f64>)> {
+        let _ = q;
+        None
     }
 
     /// `q` clamped into the joint ranges.
@@ -235,6 +245,16 @@ impl Chain {
         points
     }
 
+    fn pose_jacobian(&self, frames: &ChainFrames) -> Matrix6xX<f64> {
+        let p = frames.end_effector.translation.vector;
+        let mut j = Matrix6xX::zeros(self.joints.len());
+        for (i, (o, z)) in frames.origins.iter().zip(&frames.axes).enumerate() {
+            j.fixed_view_mut::<3, 1>(0, i).copy_from(&z.cross(&(p - o)));
+            j.fixed_view_mut::<3, 1>(3, i).copy_from(z);
+        }
+        j
+    }
+
     fn position_jacobian(&self, frames: &ChainFrames) -> Matrix3xX<f64> {
         let p = frames.end_effector.translation.vector;
         let mut j = Matrix3xX::zeros(self.joints.len());
@@ -270,6 +290,10 @@ impl Kinematics for Chain {
             f.end_effector.translation.vector,
             self.position_jacobian(&f),
         )
+    }
+    fn pose_and_jacobian(&self, q: &[f64]) -> Option<(Isometry3<f64>, Matrix6xX<f64>)> {
+        let f = self.frames(q);
+        Some((f.end_effector, self.pose_jacobian(&f)))
     }
 }
 
@@ -356,6 +380,14 @@ impl Kinematics for SubChain {
         }
         (p, j)
     }
+    fn pose_and_jacobian(&self, q: &[f64]) -> Option<(Isometry3<f64>, Matrix6xX<f64>)> {
+        let (pose, full) = self.full.pose_and_jacobian(&self.to_full(q))?;
+        let mut j = Matrix6xX::zeros(self.active.len());
+        for (k, &i) in self.active.iter().enumerate() {
+            j.set_column(k, &full.column(i));
+        }
+        Some((pose, j))
+    }
 }
 
 /// Implements [`Kinematics`] for a model struct by delegating to its `chain` field.
@@ -385,6 +417,12 @@ macro_rules! delegate_kinematics {
                 q: &[f64],
             ) -> (nalgebra::Vector3<f64>, nalgebra::Matrix3xX<f64>) {
                 self.chain.forward_and_jacobian(q)
+            }
+            fn pose_and_jacobian(
+                &self,
+                q: &[f64],
+            ) -> Option<(nalgebra::Isometry3<f64>, nalgebra::Matrix6xX<f64>)> {
+                self.chain.pose_and_jacobian(q)
             }
         }
     };

@@ -5,7 +5,8 @@
 //! - [`kinematics`]: serial chains as data, forward kinematics and the analytic Jacobian.
 //! - [`models`]: PA-10 ("arm") and its planar throwing chain, HOAP-3 ("hoap") and its 4-DOF
 //!   reaching arm, CB-i ("humanoid") arm and oculomotor head, and their fixed postures.
-//! - [`ik`]: damped-least-squares inverse kinematics with joint limits.
+//! - [`ik`]: damped-least-squares inverse kinematics with joint limits; [`pose_ik`] the same for
+//!   a full pose (position and orientation), for Cartesian policies.
 //! - [`vision`]: CB-i's active stereo vision with a systematic calibration error.
 //! - [`ballistics`]: the flight of a thrown ball (eq 20), the workspace's one copy of it.
 //! - [`throw`]: a throwing movement in joint space (two quintics per joint around the release).
@@ -19,6 +20,7 @@ pub mod error;
 pub mod ik;
 pub mod kinematics;
 pub mod models;
+pub mod pose_ik;
 pub mod teach;
 pub mod throw;
 pub mod vision;

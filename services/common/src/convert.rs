@@ -39,7 +39,7 @@ pub fn resolve_config(
     };
     if k == MovementKind::Unspecified {
         return Err(invalid(
-            "the task's movement kind (discrete or periodic) is not given",
+            "the task's movement kind (discrete, periodic or cartesian) is not given",
             "config.kind",
         ));
     }
@@ -63,6 +63,9 @@ pub fn resolve_config(
     }
     // A bandwidth left at 0 stays 0: the library chooses c (leave-one-out) when it is built.
     crate::generalization::resolve(&mut c)?;
+    if k == MovementKind::Cartesian {
+        crate::cartesian::resolve(&mut c)?;
+    }
     if k == MovementKind::Periodic {
         if c.forgetting == 0.0 {
             c.forgetting = DEFAULT_FORGETTING;
@@ -108,7 +111,8 @@ pub fn library_config(c: &v1::TaskConfig) -> Result<LibraryConfig, v1::Error> {
         ));
     }
     let kind = match kind(c.kind) {
-        MovementKind::Discrete => LibraryKind::Discrete { n_basis: n },
+        // A Cartesian task's position part is a discrete library (crate::cartesian).
+        MovementKind::Discrete | MovementKind::Cartesian => LibraryKind::Discrete { n_basis: n },
         MovementKind::Periodic => {
             if !(c.forgetting > 0.0 && c.forgetting <= 1.0) {
                 return Err(invalid(
@@ -225,6 +229,12 @@ pub fn example_from_wire(
                 d.dof_names, config.dof_names
             ),
             "dof_names",
+        ));
+    }
+    if !d.orientations.is_empty() && demo_kind != MovementKind::Cartesian {
+        return Err(invalid(
+            format!("a {demo_kind:?} demonstration has no orientations (they are Cartesian only)"),
+            "orientations",
         ));
     }
     let dofs = dofs_of(d, config)?;
@@ -443,6 +453,7 @@ pub fn policy_to_wire(g: &Generalized, ctx: PolicyContext<'_>) -> v1::Policy {
         generalizer: ctx.generalizer.to_string(),
         uncertainty: Some(crate::generalization::uncertainty(g)),
         extrapolation: None,
+        orientation: None,
     };
     let mut p = v1::Policy {
         task: ctx.task.to_string(),
@@ -530,6 +541,10 @@ pub fn policy_from_wire(p: &v1::Policy) -> Result<Policy, v1::Error> {
         MovementKind::Unspecified => {
             Err(invalid("the policy's movement kind is not given", "kind"))
         }
+        MovementKind::Cartesian => Err(invalid(
+            "a Cartesian policy is a pose DMP, not a joint-space one (crate::cartesian::policy_from_wire)",
+            "kind",
+        )),
     }
 }
 
@@ -635,7 +650,7 @@ pub fn example_to_wire(
         frequency: example.periodic.map_or(0.0, |p| p.omega),
         phase_offset: example.periodic.map_or(0.0, |p| p.phase_offset),
         extras: example.extras.clone(),
-        metadata: Default::default(),
+        ..Default::default()
     }
 }
 

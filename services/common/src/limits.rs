@@ -169,6 +169,17 @@ impl Limits {
                 ));
             }
         }
+        // Cartesian: four quaternion components per sample.
+        let quaternion_values = self.max_samples.saturating_mul(4);
+        if d.orientations.len() > quaternion_values {
+            return Err(breach(
+                format!(
+                    "{} orientations exceed max_samples x 4 = {quaternion_values} values",
+                    d.orientations.len()
+                ),
+                "orientations",
+            ));
+        }
         count(d.dof_names.len(), self.max_dofs, "max_dofs", "dof_names")?;
         if !d.times.is_empty() {
             count(

@@ -18,10 +18,12 @@
 //! under the task's extrapolation policy (`dmplab_common::generalization`); a get on
 //! `dmplab/generalizer/<task>/model` tells how the model was built.
 //!
-//! Module map: `model` (task models and their cache, which the robot agents embed too),
+//! Module map: `cartesian` (pose tasks: the library beside the position part, answers with the
+//! goal orientation's extrapolation check), `model` (task models and their cache, which the robot agents embed too),
 //! `replicas` (which replica answers a request, and taking over from one that died), `service`
 //! (the Zenoh shell).
 
+pub mod cartesian;
 pub mod model;
 pub mod replicas;
 pub mod service;

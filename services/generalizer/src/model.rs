@@ -51,6 +51,8 @@ pub struct TaskModel {
     pub geometry: QueryGeometry,
     /// How the model was built (bandwidth chosen, hyperparameters), for the model-info key.
     pub info: v1::ModelInfo,
+    /// Cartesian tasks: the pose library (`library` is its position part, crate::cartesian).
+    pub cartesian: Option<dmp::CartesianLibrary>,
 }
 
 impl TaskModel {
@@ -70,11 +72,31 @@ impl TaskModel {
             .iter()
             .map(|d| d.id.clone())
             .collect();
-        let examples = snapshot
-            .demonstrations
-            .iter()
-            .map(|d| convert::example_from_wire(d, &config))
-            .collect::<Result<Vec<_>, _>>()?;
+        let cartesian_examples = dmplab_common::cartesian::is_cartesian(&config)
+            .then(|| {
+                snapshot
+                    .demonstrations
+                    .iter()
+                    .map(|d| dmplab_common::cartesian::example_from_wire(d, &config))
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .transpose()?;
+        let examples = match &cartesian_examples {
+            Some(poses) => poses
+                .iter()
+                .map(|e| dmp::Example {
+                    query: e.query.clone(),
+                    trajectory: e.trajectory.position().clone(),
+                    periodic: None,
+                    extras: vec![],
+                })
+                .collect(),
+            None => snapshot
+                .demonstrations
+                .iter()
+                .map(|d| convert::example_from_wire(d, &config))
+                .collect::<Result<Vec<_>, _>>()?,
+        };
         let math = convert::library_config(&config)?;
         let library = match TaskLibrary::new(examples.clone(), math.clone()) {
             // Leave-one-out finds no c that predicts every example from the others (e.g. two
@@ -104,6 +126,9 @@ impl TaskModel {
                 "config.kinematics",
             )?;
         }
+        let cartesian = cartesian_examples
+            .map(|poses| crate::cartesian::build(poses, &config, library.config().bandwidth, &ids))
+            .transpose()?;
         let goal_model = convert::goal_model(&library);
         let geometry = QueryGeometry::of(&library);
         let info = generalization::model_info(
@@ -122,6 +147,7 @@ impl TaskModel {
             goal_model,
             geometry,
             info,
+            cartesian,
         })
     }
 
@@ -576,6 +602,7 @@ mod tests {
             config,
             library,
             ids: vec!["a".into(), "b".into(), "c".into()],
+            cartesian: None,
         })
     }
 

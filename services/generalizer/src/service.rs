@@ -515,26 +515,35 @@ impl Shared {
             let started = Instant::now();
             // The task's extrapolation policy first: `reject` refuses before any work.
             let outside = model.outside(&request.query)?;
+            let ctx = |compute_time_us: f64| PolicyContext {
+                task: &task,
+                request_id: &request.request_id,
+                robot: &robot,
+                query: &request.query,
+                library_version: model.version,
+                example_ids: &model.ids,
+                dof_names: &model.config.dof_names,
+                extra_names: &model.config.extra_names,
+                variant: convert::variant(request.options.as_ref()),
+                bandwidth: options.bandwidth.unwrap_or(model.bandwidth()),
+                compute_time_us,
+                generalizer: &instance,
+                goal_model: include_goal_model.then(|| model.goal_model.clone()),
+            };
+            if let Some(library) = &model.cartesian {
+                return crate::cartesian::answer(
+                    &model,
+                    library,
+                    &request.query,
+                    &options,
+                    &outside,
+                    ctx(0.0),
+                    &kinematics,
+                );
+            }
             let generalized = model.generalize(&request.query, &options)?;
             let compute_time_us = started.elapsed().as_secs_f64() * 1e6;
-            let mut policy = convert::policy_to_wire(
-                &generalized,
-                PolicyContext {
-                    task: &task,
-                    request_id: &request.request_id,
-                    robot: &robot,
-                    query: &request.query,
-                    library_version: model.version,
-                    example_ids: &model.ids,
-                    dof_names: &model.config.dof_names,
-                    extra_names: &model.config.extra_names,
-                    variant: convert::variant(request.options.as_ref()),
-                    bandwidth: options.bandwidth.unwrap_or(model.bandwidth()),
-                    compute_time_us,
-                    generalizer: &instance,
-                    goal_model: include_goal_model.then(|| model.goal_model.clone()),
-                },
-            );
+            let mut policy = convert::policy_to_wire(&generalized, ctx(compute_time_us));
             model.annotate(&mut policy, &generalized, &outside, &kinematics)?;
             Ok(policy)
         };

@@ -453,18 +453,31 @@ fn validate_into(
     config: &v1::TaskConfig,
     field: &str,
 ) -> Result<(), v1::Error> {
-    let example = convert::example_from_wire(d, config).map_err(|mut e| {
+    let qualify = |mut e: v1::Error| {
         e.field = if e.field.is_empty() {
             field.to_string()
         } else {
             format!("{field}.{}", e.field)
         };
         e
-    })?;
-    let shape = Shape {
-        dofs: example.trajectory.dofs(),
-        query_dim: example.query.len(),
-        extras: example.extras.len(),
+    };
+    // Cartesian demonstrations pass the pose checks too (quaternions, jumps, the turn).
+    let (shape, query) = if dmplab_common::cartesian::is_cartesian(config) {
+        let example = dmplab_common::cartesian::example_from_wire(d, config).map_err(qualify)?;
+        let shape = Shape {
+            dofs: example.trajectory.position().dofs(),
+            query_dim: example.query.len(),
+            extras: 0,
+        };
+        (shape, example.query)
+    } else {
+        let example = convert::example_from_wire(d, config).map_err(qualify)?;
+        let shape = Shape {
+            dofs: example.trajectory.dofs(),
+            query_dim: example.query.len(),
+            extras: example.extras.len(),
+        };
+        (shape, example.query)
     };
     // Replacing a demonstration frees its query point.
     index.remove(&d.id);
@@ -488,7 +501,7 @@ fn validate_into(
             return Err(inconsistent(what, expected, got, f));
         }
     }
-    let q = bits(&example.query);
+    let q = bits(&query);
     let reject_repeats =
         dmplab_common::generalization::repeated_queries(config) == dmp::RepeatedQueries::Reject;
     if reject_repeats && let Some(other) = index.queries.get(&q).and_then(|s| s.first()) {

@@ -6,6 +6,8 @@
 //! - [`cbi_reach`]: CB-i table-avoiding reaching with active vision (Section III-C, Fig. 7).
 //! - [`pa10_throw`]: PA-10 throwing (Sections III-D, III-E).
 //! - [`cbi_drum`]: CB-i drumming (Section III-G, Figs. 15-17).
+//! - [`arm_grasp`]: PA-10 grasping on a table, taught in task space (position and orientation;
+//!   Cartesian examples, not joint-space ones).
 //!
 //! Every generator is deterministic and returns [`dmp::Example`]s whose queries are
 //! what the robot can observe at run time (a target position, a vision estimate, a landing
@@ -16,11 +18,17 @@
 //! that the joint path is periodic. The joint paths are smooth functions of the query. The
 //! items of every task module are re-exported here.
 
+pub mod arm_grasp;
 pub mod cbi_drum;
 pub mod cbi_reach;
 pub mod hoap_reach;
 pub mod pa10_throw;
 
+pub use arm_grasp::{
+    GRASP_HEIGHT, GRASP_START, GRASP_TEACH_HZ, GRASP_X, GRASP_Y, arm_grasping,
+    grasp_between_objects, grasp_duration, grasp_objects, grasp_pose, grasp_sample,
+    grasp_start_orientation, grasp_trajectory,
+};
 pub use cbi_drum::{
     CYMBAL_HEIGHTS, CYMBAL_XY, DRUM_FRAME_Z, DRUM_HEIGHT, DRUM_PERIODS, DRUM_REST, DRUM_TEACH_HZ,
     DRUM_XY, STROKE_LIFT, drumming_example, drumming_frequency, drumming_hand_path,
