@@ -1,5 +1,8 @@
 //! `dmplab rollout`: integrate a policy offline with the core's integrators, e.g. one saved with
 //! `dmplab query --json`, to plot it or to compare another implementation against ours.
+//! A Cartesian policy is integrated by the pose stepper from rest at its start pose (`--start`:
+//! the start position x, y, z); one line per sample reads
+//! `t phase x y z vx vy vz qw qx qy qz wx wy wz` (angular velocity in the world frame).
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -33,6 +36,69 @@ pub struct RolloutArgs {
     pub json: bool,
 }
 
+fn integrator(name: &str) -> Integrator {
+    match name {
+        "euler" => Integrator::Euler,
+        "rk4" => Integrator::Rk4,
+        _ => Integrator::Abm4,
+    }
+}
+
+/// The rollout of a Cartesian policy (module docs).
+fn cartesian(wire: &v1::Policy, args: &RolloutArgs) -> Result<()> {
+    let dmp = dmplab_common::cartesian::policy_from_wire(wire)
+        .map_err(|e| anyhow::anyhow!("{}", e.message))?;
+    let y0 = dmp.position().y0();
+    let position = match args.start[..] {
+        [] => [y0[0], y0[1], y0[2]],
+        [x, y, z] => [x, y, z],
+        _ => {
+            anyhow::bail!("--start takes the three start coordinates x, y, z of a Cartesian policy")
+        }
+    };
+    let start = dmp::cartesian::PoseStart::at_rest(position, dmp.orientation().start());
+    let steps = args
+        .steps
+        .unwrap_or_else(|| (dmp.tau() / args.dt).round() as usize);
+    let r = dmp::cartesian::rollout_cartesian(
+        dmp,
+        integrator(&args.integrator),
+        args.dt,
+        steps,
+        &start,
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    if args.json {
+        let value = serde_json::json!({
+            "times": r.times,
+            "phases": r.phases,
+            "positions": r.positions,
+            "velocities": r.velocities,
+            "orientations": r.orientations.iter().map(|q| q.wxyz()).collect::<Vec<_>>(),
+            "angular_velocities": r.angular_velocities,
+        });
+        serde_json::to_writer(&mut out, &value)?;
+        writeln!(out)?;
+    } else {
+        for j in 0..r.len() {
+            write!(out, "{:?} {:?}", r.times[j], r.phases[j])?;
+            let q = r.orientations[j].wxyz();
+            for v in r.positions[j]
+                .iter()
+                .chain(&r.velocities[j])
+                .chain(&q)
+                .chain(&r.angular_velocities[j])
+            {
+                write!(out, " {v:?}")?;
+            }
+            writeln!(out)?;
+        }
+    }
+    out.flush()?;
+    Ok(())
+}
+
 fn read_policy(bytes: &[u8]) -> Result<v1::Policy> {
     let format = Format::detect("", bytes);
     if let Ok(reply) = decode::<v1::GeneralizeReply>(format, bytes) {
@@ -58,12 +124,11 @@ pub fn run(args: RolloutArgs) -> Result<()> {
         }
     }
     let wire = read_policy(&bytes)?;
+    if convert::kind(wire.kind) == v1::MovementKind::Cartesian {
+        return cartesian(&wire, &args);
+    }
     let policy = convert::policy_from_wire(&wire).map_err(|e| anyhow::anyhow!("{}", e.message))?;
-    let integrator = match args.integrator.as_str() {
-        "euler" => Integrator::Euler,
-        "rk4" => Integrator::Rk4,
-        _ => Integrator::Abm4,
-    };
+    let integrator = integrator(&args.integrator);
     let (default_start, horizon) = match &policy {
         Policy::Discrete(d) => (d.y0().to_vec(), wire.tau),
         Policy::Periodic(p) => (

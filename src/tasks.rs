@@ -23,8 +23,8 @@ pub struct ImportArgs {
     /// The task to store them in.
     #[arg(long)]
     pub task: String,
-    /// Movement kind of a new task (discrete or periodic); default: from the files.
-    #[arg(long, value_parser = ["discrete", "periodic"])]
+    /// Movement kind of a new task (discrete, periodic or cartesian); default: from the files.
+    #[arg(long, value_parser = ["discrete", "periodic", "cartesian"])]
     pub kind: Option<String>,
 }
 
@@ -78,6 +78,7 @@ pub async fn import(args: ImportArgs) -> Result<()> {
     }
     let kind = match args.kind.as_deref() {
         Some("periodic") => v1::MovementKind::Periodic,
+        Some("cartesian") => v1::MovementKind::Cartesian,
         Some(_) => v1::MovementKind::Discrete,
         None => v1::MovementKind::Unspecified,
     };
@@ -133,6 +134,7 @@ pub async fn tasks(args: TasksArgs) -> Result<()> {
         let kind = match v1::MovementKind::try_from(t.kind) {
             Ok(v1::MovementKind::Periodic) => "periodic",
             Ok(v1::MovementKind::Discrete) => "discrete",
+            Ok(v1::MovementKind::Cartesian) => "cartesian",
             _ => "?",
         };
         // The generalizer's model of the task (built now if no replica has it yet).

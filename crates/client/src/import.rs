@@ -7,6 +7,14 @@
 //! per sample. Header keys: `query` (required; numbers separated by spaces or commas), `id`
 //! (default: the file stem), `kind` (discrete | periodic), `frequency` (rad/s, periodic),
 //! `phase_offset`, `extras`. Velocities and accelerations are derived by finite differences.
+//!
+//! Cartesian (pose) CSV: `# kind = cartesian` and exactly seven columns after the time, the
+//! position (three columns, m; their names become the DOF names, usually `x,y,z`) followed by the
+//! unit quaternion in the order **w, x, y, z** (scalar first), whose columns must be named
+//! `qw,qx,qy,qz` so that a file in another order (x, y, z, w is common) is refused rather than
+//! misread. Cartesian JSON: a `Demonstration` with `"kind": "MOVEMENT_KIND_CARTESIAN"` and
+//! `orientations` (w, x, y, z per sample). The library validates the quaternions (unit norm
+//! within 1e-6, no jumps) when the batch is stored, all or nothing.
 
 use dmplab_proto::codec::{Format, decode};
 use dmplab_proto::v1::{self, MovementKind};
@@ -95,8 +103,11 @@ fn parse_csv(text: &str, stem: &str) -> Result<v1::Demonstration, String> {
                     d.kind = match value {
                         "discrete" => MovementKind::Discrete as i32,
                         "periodic" => MovementKind::Periodic as i32,
+                        "cartesian" => MovementKind::Cartesian as i32,
                         other => {
-                            return Err(at(format!("kind {other:?}: use discrete or periodic")));
+                            return Err(at(format!(
+                                "kind {other:?}: use discrete, periodic or cartesian"
+                            )));
                         }
                     }
                 }
@@ -138,7 +149,31 @@ fn parse_csv(text: &str, stem: &str) -> Result<v1::Demonstration, String> {
     if d.query.is_empty() {
         return Err("no '# query = ...' line".into());
     }
+    if d.kind == MovementKind::Cartesian as i32 {
+        split_pose_columns(&mut d)?;
+    }
     Ok(d)
+}
+
+/// The quaternion columns of a Cartesian CSV, in this order (scalar first).
+pub const QUATERNION_COLUMNS: [&str; 4] = ["qw", "qx", "qy", "qz"];
+
+/// Moves the quaternion columns of a Cartesian CSV (read as seven DOFs) into `orientations`.
+fn split_pose_columns(d: &mut v1::Demonstration) -> Result<(), String> {
+    if d.dof_names.len() != 7 || d.dof_names[3..] != QUATERNION_COLUMNS {
+        return Err(format!(
+            "a Cartesian CSV has the columns t, three position columns (e.g. x,y,z), then the quaternion as {} (w, x, y, z order); this header has {:?}",
+            QUATERNION_COLUMNS.join(","),
+            d.dof_names
+        ));
+    }
+    let rows = std::mem::take(&mut d.positions);
+    for row in rows.chunks_exact(7) {
+        d.positions.extend_from_slice(&row[..3]);
+        d.orientations.extend_from_slice(&row[3..]);
+    }
+    d.dof_names.truncate(3);
+    Ok(())
 }
 
 #[cfg(test)]
@@ -178,5 +213,34 @@ mod tests {
             1
         );
         assert!(parse_json("{").is_err());
+        let pose = r#"{"id": "p", "query": [1.0], "kind": "MOVEMENT_KIND_CARTESIAN",
+            "times": [0, 1], "positions": [0, 0, 0, 1, 1, 1], "orientations": [1, 0, 0, 0, 0, 1, 0, 0]}"#;
+        let d = &parse_json(pose).unwrap()[0];
+        assert_eq!(d.kind, MovementKind::Cartesian as i32);
+        assert_eq!(d.orientations.len(), 8);
+    }
+
+    /// A Cartesian CSV splits into positions and w, x, y, z quaternions; a header whose
+    /// quaternion columns are in another order (or missing) is refused, naming the order.
+    #[test]
+    fn cartesian_csv_columns() {
+        let text = "# kind = cartesian\n# query = 0.5 0.1\nt,x,y,z,qw,qx,qy,qz\n\
+                    0,0.4,0.0,0.5,1,0,0,0\n0.01,0.41,0.0,0.5,0.99995,0.01,0,0\n";
+        let d = parse_csv(text, "g").unwrap();
+        assert_eq!(d.kind, MovementKind::Cartesian as i32);
+        assert_eq!(d.dof_names, ["x", "y", "z"]);
+        assert_eq!(d.positions, [0.4, 0.0, 0.5, 0.41, 0.0, 0.5]);
+        assert_eq!(
+            d.orientations,
+            [1.0, 0.0, 0.0, 0.0, 0.99995, 0.01, 0.0, 0.0]
+        );
+        let xyzw = text.replace("qw,qx,qy,qz", "qx,qy,qz,qw");
+        assert!(
+            parse_csv(&xyzw, "g")
+                .unwrap_err()
+                .contains("w, x, y, z order")
+        );
+        let short = "# kind = cartesian\n# query = 1\nt,x,y,z\n0,1,2,3\n";
+        assert!(parse_csv(short, "g").is_err());
     }
 }

@@ -235,6 +235,45 @@ pub fn arm_throw() -> Result<Seed> {
     ))
 }
 
+/// The PA-10's Cartesian grasping task (`dmplab_robots::teach::arm_grasp`), seeded after the
+/// catalogue's joint-space tasks.
+pub const ARM_GRASP: &str = "arm-grasp";
+pub const ARM_GRASP_DESCRIPTION: &str = "PA-10 arm: 25 grasps on a table taught in task space, position and orientation (Cartesian); query = object x, y (m)";
+
+/// The configuration of [`ARM_GRASP`]: a Cartesian task on the robot tasks' 5 x 5 grid geometry
+/// (c = [`ROBOT_BANDWIDTH`]), exact (analytic) goals.
+pub fn arm_grasp_config() -> v1::TaskConfig {
+    v1::TaskConfig {
+        kind: MovementKind::Cartesian as i32,
+        n_basis: 30,
+        bandwidth: ROBOT_BANDWIDTH,
+        query_description: "object x, y on the table (m, base frame)".into(),
+        noise: v1::NoiseModel::Exact as i32,
+        ..Default::default()
+    }
+}
+
+/// PA-10 arm: 25 grasps on a table taught in task space (position and orientation), ids
+/// `arm-grasp-0000`, ...; query = the object's x, y (m).
+pub fn arm_grasp_batch() -> v1::DemonstrationBatch {
+    v1::DemonstrationBatch {
+        task: ARM_GRASP.into(),
+        demonstrations: teach::arm_grasping()
+            .iter()
+            .enumerate()
+            .map(|(k, e)| {
+                dmplab_common::cartesian::example_to_wire(
+                    ARM_GRASP,
+                    &format!("{ARM_GRASP}-{k:04}"),
+                    e,
+                )
+            })
+            .collect(),
+        config: Some(arm_grasp_config()),
+        replace_config: false,
+    }
+}
+
 /// A seed task that was stored.
 #[derive(Debug, Clone)]
 pub struct Seeded {
@@ -245,7 +284,8 @@ pub struct Seeded {
     pub version: u64,
 }
 
-/// Builds and stores every seed task the library does not hold yet, in catalogue order.
+/// Builds and stores every seed task the library does not hold yet, in catalogue order, then
+/// the Cartesian [`ARM_GRASP`].
 pub async fn seed_missing(client: &Client) -> Result<Vec<Seeded>> {
     let existing: Vec<String> = client
         .tasks()
@@ -268,6 +308,19 @@ pub async fn seed_missing(client: &Client) -> Result<Vec<Seeded>> {
         seeded.push(Seeded {
             task: seed.task,
             description: seed.description,
+            examples: ack.ids.len(),
+            version: ack.version,
+        });
+    }
+    // The Cartesian task is not a joint-space Seed (its examples are poses).
+    if !existing.iter().any(|t| t == ARM_GRASP) {
+        let ack = client
+            .store(&arm_grasp_batch())
+            .await
+            .map_err(|e| anyhow::anyhow!("seeding {ARM_GRASP}: {}", e.message))?;
+        seeded.push(Seeded {
+            task: ARM_GRASP,
+            description: ARM_GRASP_DESCRIPTION,
             examples: ack.ids.len(),
             version: ack.version,
         });

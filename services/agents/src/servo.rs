@@ -74,6 +74,10 @@ enum Stage {
         t: f64,
     },
     Moving(Box<PolicyStepper>),
+    /// A Cartesian plan's validated joint path, at tick `k`.
+    Playback {
+        k: usize,
+    },
 }
 
 /// One execution on the servo thread: the approach move, then the DMP. Public for the servo
@@ -217,9 +221,13 @@ impl Servo {
 
     fn send_feedback(&self, e: &Execution, command: &[f64]) {
         let ee = self.kinematics.forward(command);
-        let phase = match &e.stage {
-            Stage::Approach { .. } => 1.0,
-            Stage::Moving(m) => m.phase(),
+        let phase = match (&e.stage, &e.plan.cartesian) {
+            (Stage::Approach { .. }, _) => 1.0,
+            (Stage::Moving(m), _) => m.phase(),
+            (Stage::Playback { k }, Some(path)) => {
+                path.phases.get(k.saturating_sub(1)).copied().unwrap_or(0.0)
+            }
+            (Stage::Playback { .. }, None) => 1.0,
         };
         let message = v1::ExecutionFeedback {
             robot: self.robot.clone(),
@@ -303,6 +311,9 @@ impl Servo {
                 .map(|(&j, g)| (state.position[j] - g).abs())
                 .fold(0.0, f64::max);
         }
+        if let Some(path) = &e.plan.cartesian {
+            path.report(&mut r, &*self.kinematics, &state.position);
+        }
         let hand = self.kinematics.forward(&state.position);
         match &e.plan.outcome {
             Outcome::None => {}
@@ -354,6 +365,7 @@ impl Execution {
         };
         let stage = match plan.approach {
             Some(_) => Stage::Approach { t: 0.0 },
+            None if plan.cartesian.is_some() => Stage::Playback { k: 0 },
             None => {
                 let start = StartState {
                     position: plan.joints.iter().map(|&j| state.position[j]).collect(),
@@ -413,7 +425,9 @@ impl Execution {
                 command[j] = b.p;
                 velocity[j] = b.v;
             }
-            if *t >= approach.duration {
+            if *t >= approach.duration && self.plan.cartesian.is_some() {
+                self.stage = Stage::Playback { k: 0 };
+            } else if *t >= approach.duration {
                 // The plan was validated from this very start, so the stepper builds.
                 match PolicyStepper::new(&self.plan.policy, INTEGRATOR, dt, &approach.start) {
                     Ok(m) => self.stage = Stage::Moving(Box::new(m)),
@@ -421,6 +435,11 @@ impl Execution {
                 }
             }
             return false;
+        }
+        if let (Stage::Playback { k }, Some(path)) = (&mut self.stage, &self.plan.cartesian) {
+            let done = path.play(*k, command, velocity);
+            *k += 1;
+            return done;
         }
         let Stage::Moving(motion) = &mut self.stage else {
             return true;

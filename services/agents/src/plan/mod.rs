@@ -29,7 +29,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 mod bounds;
+mod cartesian;
 pub use bounds::{InvalidBounds, ValidationBounds};
+pub use cartesian::CartesianPath;
 
 /// A validated policy, ready for the servo thread.
 #[derive(Debug, Clone)]
@@ -54,6 +56,9 @@ pub struct Plan {
     /// The options the policy was generalized with, for re-generalization.
     pub options: dmp::QueryOptions,
     pub received: Instant,
+    /// Cartesian (pose) policies: the validated joint path the servo thread plays back
+    /// (`policy` is then the pose DMP's position part, informative only).
+    pub cartesian: Option<std::sync::Arc<CartesianPath>>,
 }
 
 /// The move of an idle robot onto the DMP's start: at rest at y0 for a discrete DMP; for a
@@ -232,6 +237,9 @@ pub fn prepare_cancellable(
         max_ticks: bounds.max_ticks,
         cancelled,
     };
+    if convert::kind(wire.kind) == v1::MovementKind::Cartesian {
+        return cartesian::prepare(wire, robot, state, busy, format, received, &budget);
+    }
     let policy = convert::policy_from_wire(wire).map_err(Rejection::wire)?;
     // The task names the library the agent re-generalizes from when its target moves: a name
     // that is not an id could never be fetched (and no generalizer sends one).
@@ -373,6 +381,7 @@ pub fn prepare_cancellable(
         library_version: provenance.library_version,
         options,
         received,
+        cartesian: None,
     })
 }
 
