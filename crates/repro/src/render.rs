@@ -49,6 +49,7 @@ pub fn human(report: &Report) -> String {
         "periodic",
         "one-shot",
         "defaults",
+        "cartesian",
     ] {
         if cells_of(report, exp).next().is_none() {
             continue;
@@ -60,6 +61,7 @@ pub fn human(report: &Report) -> String {
             "bandwidth" => bandwidth(&mut out, report),
             "periodic" => periodic(&mut out, report),
             "defaults" => defaults(&mut out, report),
+            "cartesian" => cartesian(&mut out, report),
             _ => one_shot(&mut out, report),
         }
     }
@@ -77,6 +79,44 @@ pub fn human(report: &Report) -> String {
         }
     }
     out
+}
+
+/// The Cartesian grasping study: library against the one-DMP baseline at the in-between grasps.
+fn cartesian(out: &mut String, report: &Report) {
+    let _ = writeln!(
+        out,
+        "CARTESIAN  PA-10 grasps on a table: errors at the 16 in-between objects (mean over queries; max = largest)"
+    );
+    let _ = writeln!(
+        out,
+        "{:<26}{:>12}{:>12}{:>12}{:>12}{:>12}{:>12}",
+        "", "pos mean", "pos max", "ori mean", "ori max", "pos final", "ori final"
+    );
+    let _ = writeln!(
+        out,
+        "{:<26}{:>12}{:>12}{:>12}{:>12}{:>12}{:>12}",
+        "", "(mm)", "(mm)", "(deg)", "(deg)", "(mm)", "(deg)"
+    );
+    for (label, example) in [
+        ("library (eq 12 + GPR)", "library"),
+        ("one DMP, goal changed", "one-dmp"),
+    ] {
+        let _ = write!(out, "{label:<26}");
+        for metric in [
+            "position_mean_mm",
+            "position_max_mm",
+            "orientation_mean_deg",
+            "orientation_max_deg",
+            "position_final_mm",
+            "orientation_final_deg",
+        ] {
+            let c = cells_of(report, "cartesian")
+                .find(|c| c.metric == metric && c.example.as_deref() == Some(example));
+            let _ = write!(out, "{:>12}", cell_text(c));
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(out);
 }
 
 /// Tables I and II: rows average/max, columns joint full/inner, Cartesian full/inner.

@@ -6,6 +6,7 @@
 pub mod auto_bandwidth;
 pub mod bandwidth;
 pub mod calibration;
+pub mod cartesian;
 pub mod defaults;
 pub mod one_shot;
 pub mod periodic;

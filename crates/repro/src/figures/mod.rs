@@ -4,7 +4,10 @@
 //! through the one chart helper (`figures/chart.rs`) and is the crate's only writer of files.
 //! It knows nothing of the experiments: a figure is a function of its data.
 
+mod cartesian;
 mod chart;
+
+pub use cartesian::CartesianErrors;
 
 use crate::error::Result;
 use crate::eval::DEG;
@@ -23,6 +26,7 @@ pub enum Figure {
     Validation(ValidationCurves),
     Figure8Library(Figure8Library),
     Figure8Errors(Figure8Errors),
+    CartesianErrors(CartesianErrors),
 }
 
 impl Figure {
@@ -34,6 +38,7 @@ impl Figure {
             Figure::Validation(d) => fig11(dir, d),
             Figure::Figure8Library(d) => fig13(dir, d),
             Figure::Figure8Errors(d) => fig14(dir, d),
+            Figure::CartesianErrors(d) => cartesian::draw(dir, d),
         }
     }
 }
