@@ -10,6 +10,7 @@ generalization) from Python over Zenoh. See docs/python.md.
 
 from . import keys, wire
 from .client import DEFAULT_TIMEOUT, Client, Subscription, new_request_id
+from .cartesian import CartesianDmp, CartesianRollout
 from .dmp import DiscreteDmp, PeriodicDmp, Rollout, from_policy
 from .enums import (
     BandwidthMethod,
@@ -54,6 +55,8 @@ __all__ = [
     "new_request_id",
     "DiscreteDmp",
     "PeriodicDmp",
+    "CartesianDmp",
+    "CartesianRollout",
     "Rollout",
     "from_policy",
     "Demonstration",

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Optional, Sequence, Union
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -273,9 +273,10 @@ def _check(p: _Primitive) -> None:
             raise ValueError(f"{name} must be finite")
 
 
-def from_policy(policy) -> Union[DiscreteDmp, PeriodicDmp]:
+def from_policy(policy):
     """The NumPy DMP of a received :class:`dmplab_client.messages.Policy` (any object with its
-    fields: this module does not depend on the messages)."""
+    fields: this module does not depend on the messages): a :class:`DiscreteDmp`, a
+    :class:`PeriodicDmp`, or for a Cartesian policy a :class:`dmplab_client.cartesian.CartesianDmp`."""
     n = len(policy.centers)
     d = len(policy.goal)
     if n == 0 or len(policy.weights) != n * d:
@@ -285,4 +286,8 @@ def from_policy(policy) -> Union[DiscreteDmp, PeriodicDmp]:
         return DiscreteDmp(w, policy.centers, policy.widths, policy.goal, policy.tau, policy.gains, policy.y0)
     if policy.kind == MovementKind.PERIODIC.value:
         return PeriodicDmp(w, policy.centers, policy.widths, policy.goal, policy.omega, policy.phi0, policy.amplitude, policy.gains)
+    if policy.kind == MovementKind.CARTESIAN.value:
+        from .cartesian import from_cartesian_policy
+
+        return from_cartesian_policy(policy)
     raise ValueError(f"the policy's movement kind is not given ({policy.kind})")

@@ -16,6 +16,7 @@ class MovementKind(str, enum.Enum):
     UNSPECIFIED = "MOVEMENT_KIND_UNSPECIFIED"
     DISCRETE = "MOVEMENT_KIND_DISCRETE"
     PERIODIC = "MOVEMENT_KIND_PERIODIC"
+    CARTESIAN = "MOVEMENT_KIND_CARTESIAN"
 
 
 class Variant(str, enum.Enum):

@@ -101,6 +101,8 @@ class Demonstration(Message):
     phase_offset: float = double(11)
     extras: List[float] = doubles(12)
     metadata: Dict[str, str] = string_map(13)
+    #: Cartesian only: one unit quaternion per sample, sample-major, w x y z (scalar first).
+    orientations: List[float] = doubles(40)
 
     @classmethod
     def from_arrays(
@@ -188,6 +190,10 @@ class TaskConfig(Message):
     extrapolation_margin: float = double(14)
     #: A robot model for the goal's spread in metres: "hoap-reach", "cbi-arm", "pa10-throw".
     kinematics: str = string(15)
+    #: Cartesian tasks (rad; 0: the defaults 0.25, 2 pi / 3, 0.05).
+    max_orientation_step: float = double(40)
+    max_goal_spread: float = double(41)
+    orientation_margin: float = double(42)
 
 
 @dataclass
@@ -315,6 +321,20 @@ class Provenance(Message):
     generalizer: str = string(10)
     uncertainty: Optional["Uncertainty"] = message_field(11, "Uncertainty")
     extrapolation: Optional["Extrapolation"] = message_field(12, "Extrapolation")
+    orientation: Optional["OrientationUncertainty"] = message_field(40, "OrientationUncertainty")
+
+
+@dataclass
+class OrientationUncertainty(Message):
+    """A Cartesian policy's goal orientation: GPR on the rotation vector log(g q_ref*) at the
+    examples' mean goal orientation ``reference`` (w x y z)."""
+
+    reference: List[float] = doubles(1)
+    tangent_variance: List[float] = doubles(2)
+    tangent_sd: List[float] = doubles(3)
+    offset: float = double(4)
+    spread: float = double(5)
+    within_spread: bool = boolean(6)
 
 
 @dataclass
@@ -401,6 +421,10 @@ class Policy(Message):
     extra_names: List[str] = strings(18)
     provenance: Optional[Provenance] = message_field(19, "Provenance")
     goal_model: Optional[GoalModel] = message_field(20, "GoalModel")
+    #: Cartesian policies: orientation weights (DOF-major, 3 x N), goal and start (w x y z).
+    orientation_weights: List[float] = doubles(40)
+    goal_orientation: List[float] = doubles(41)
+    start_orientation: List[float] = doubles(42)
 
     @property
     def dofs(self) -> int:
@@ -519,6 +543,13 @@ class ExecutionReport(Message):
     start_latency: float = double(16)
     regeneralizations: int = uint32(17)
     regeneralize_time_us: float = double(18)
+    #: Cartesian policies: final pose errors against the goal pose, the final orientation, and
+    #: the validated joint path's largest deviation from the DMP's pose.
+    position_error_mm: float = double(40)
+    orientation_error_deg: float = double(41)
+    final_orientation: List[float] = doubles(42)
+    ik_position_error_mm: float = double(43)
+    ik_orientation_error_deg: float = double(44)
 
 
 #: Every message class by its .proto name (registered, so the codec finds sub-message classes).
@@ -541,6 +572,7 @@ MESSAGES = register(
         GeneralizeRequest,
         ExampleWeight,
         Provenance,
+        OrientationUncertainty,
         Uncertainty,
         Extrapolation,
         GpOutput,
