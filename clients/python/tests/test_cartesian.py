@@ -64,7 +64,7 @@ def test_cartesian_rollout_matches_rust(policy, rollout_bin, integrator):
     steps = int(round(1.2 * policy.tau / DT))
     ours = policy.to_dmp().rollout(DT, steps=steps, integrator=integrator)
     rust = rust_cartesian_rollout(rollout_bin, policy, steps, integrator)
-    assert rust.shape == (steps + 1, 16)
+    assert rust.shape == (steps + 1, 15)
     diffs = {
         "phase": np.abs(ours.phases - rust[:, 1]).max(),
         "position (m)": np.abs(ours.positions - rust[:, 2:5]).max(),
