@@ -3,7 +3,7 @@
 //!
 //! Modules by verb group: `serve` (`library`, `generalizer`, `agent`: one service per process),
 //! `up` (every service in one process), `tasks` (`tasks`, `import`, `seed`), `query`, `tour`,
-//! `rollout`, `repro`.
+//! `rollout`, `repro`, `coach` (`coach start|stop|abort|status`, `coach-service`).
 
 // The doc comments of the argument structs are clap's `--help` text, printed as plain text in a
 // terminal: key expressions there are written as users type them (`dmplab/alive/library/<instance>`),
@@ -14,6 +14,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use dmplab_proto::v1;
 
+mod coach;
 mod query;
 mod repro;
 mod rollout;
@@ -62,6 +63,11 @@ enum Command {
     Tasks(tasks::TasksArgs),
     /// Ask for the DMP of a query point.
     Query(query::QueryArgs),
+    /// Coaching sessions: the robot learns a periodic movement while a teacher shows it
+    /// (start, stop and store, abort, status).
+    Coach(coach::CoachArgs),
+    /// Run the coaching service (sessions on dmplab/coach/<session>/...).
+    CoachService(coach::CoachServiceArgs),
 }
 
 fn main() -> Result<()> {
@@ -85,6 +91,8 @@ fn main() -> Result<()> {
                         Command::Import(a) => tasks::import(a).await,
                         Command::Tasks(a) => tasks::tasks(a).await,
                         Command::Query(a) => query::query(a).await,
+                        Command::Coach(a) => coach::coach(a).await,
+                        Command::CoachService(a) => coach::coach_service(a).await,
                         Command::Repro(_) | Command::Rollout(_) => {
                             unreachable!("handled above")
                         }
@@ -109,7 +117,7 @@ fn wire_error(e: v1::Error) -> anyhow::Error {
 fn init_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
         tracing_subscriber::EnvFilter::new(
-            "warn,dmplab_library=info,dmplab_generalizer=info,dmplab_agents=info",
+            "warn,dmplab_library=info,dmplab_generalizer=info,dmplab_agents=info,dmplab_coach=info",
         )
     });
     use std::io::IsTerminal;

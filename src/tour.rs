@@ -78,3 +78,25 @@ fn print_robots(rows: &[RobotRow]) {
     }
     println!();
 }
+
+/// The coaching episode of `dmplab up` (`dmplab_client::tour::coaching`).
+pub fn print_coaching(r: &dmplab_client::tour::coaching::CoachingRow) {
+    println!(
+        "coaching: a simulated teacher drums at a new cymbal height {:.3} m, streamed 4x faster than real time, the humanoid executing the estimate",
+        r.height
+    );
+    println!(
+        "  Omega {:.4} rad/s learnt (teacher {:.4}, {:+.3} %), usable after {:.1} s of teaching, {} policies streamed, {:.2} ms mean delay sample -> policy",
+        r.omega,
+        r.true_omega,
+        100.0 * (r.omega / r.true_omega - 1.0),
+        r.usable_at,
+        r.policies,
+        r.delay_ms
+    );
+    println!(
+        "  stored the last 5 periods: humanoid-drum {} -> {} examples (version {}); a query at {:.3} m weighs the coached example {:.3} (next largest {:.3})",
+        r.examples_before, r.examples_after, r.version, r.height, r.weight, r.other_weight
+    );
+    println!();
+}

@@ -1,8 +1,8 @@
 //! `dmplab up`: the whole system in one process on embedded defaults. A Zenoh peer listening on
 //! tcp/127.0.0.1:7447 unless `-l` says otherwise (so outside clients can connect), the library
-//! on a local data directory, the generalizer and the three robot agents (arm, hoap, humanoid);
-//! seed libraries on first start; the tour (`dmplab tour`) over Zenoh, its results shown; then
-//! it keeps serving until Ctrl-C.
+//! on a local data directory, the generalizer, the coach and the three robot agents (arm, hoap,
+//! humanoid); seed libraries on first start; the tour (`dmplab tour`) over Zenoh and one
+//! coaching episode, their results shown; then it keeps serving until Ctrl-C.
 
 use crate::serve::{agent_config, default_data_dir, default_instance, wait_for_ctrl_c};
 use crate::tasks::print_seeded;
@@ -74,6 +74,14 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
         args.limits.clone(),
     )
     .await?;
+    let _coach = dmplab_coach::serve(
+        session.clone(),
+        dmplab_coach::CoachConfig {
+            instance: default_instance("coach"),
+            limits: args.limits.clone(),
+        },
+    )
+    .await?;
     let mut agents = Vec::new();
     for config in agent_configs {
         agents.push(dmplab_agents::serve(session.clone(), config).await?);
@@ -96,6 +104,7 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
         );
     }
     tour::run(&session, &client, Part::All).await?;
+    tour::print_coaching(&dmplab_client::tour::coaching::run(&session, &client).await?);
 
     if !args.exit_after_tour {
         match listening.first().map(|e| connect_to(e)) {
@@ -109,7 +118,7 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
     for agent in agents {
         agent.stop();
     }
-    drop((_library, _generalizer));
+    drop((_library, _generalizer, _coach));
     session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
 }
 

@@ -135,6 +135,53 @@ pub fn robot_target(robot: &str) -> String {
     format!("{ROOT}/robots/{robot}/target")
 }
 
+/// Sub: `CoachUpdate`, the periodic policy a coaching session is learning, for `robot` to
+/// execute while it changes.
+pub fn robot_coaching(robot: &str) -> String {
+    format!("{ROOT}/robots/{robot}/coaching")
+}
+
+/// Put: `RecordRequest`, store what `robot` commands during one execution (Section III-E).
+pub fn robot_record(robot: &str) -> String {
+    format!("{ROOT}/robots/{robot}/record")
+}
+
+/// The verbs of a coaching session's keys `dmplab/coach/<session>/<verb>`.
+pub const COACH_VERBS: [&str; 5] = ["start", "stop", "abort", "status", "teacher"];
+
+/// Get with `CoachStart`: starts coaching session `session`.
+pub fn coach_start(session: &str) -> String {
+    format!("{ROOT}/coach/{session}/start")
+}
+
+/// Get (empty): stops `session` and stores its last periods.
+pub fn coach_stop(session: &str) -> String {
+    format!("{ROOT}/coach/{session}/stop")
+}
+
+/// Get (empty): ends `session` without storing.
+pub fn coach_abort(session: &str) -> String {
+    format!("{ROOT}/coach/{session}/abort")
+}
+
+/// Sub: `CoachStatus` stream of `session`; get (empty): its latest status.
+pub fn coach_status(session: &str) -> String {
+    format!("{ROOT}/coach/{session}/status")
+}
+
+/// Put: `TeacherSample`s of `session`.
+pub fn coach_teacher(session: &str) -> String {
+    format!("{ROOT}/coach/{session}/teacher")
+}
+
+/// Reads a `dmplab/coach/<session>/<verb>` key: (session, verb), unchecked.
+pub fn coach_key(key: &str) -> Option<(&str, &str)> {
+    match key.split('/').collect::<Vec<_>>().as_slice() {
+        [ROOT, "coach", session, verb] => Some((session, verb)),
+        _ => None,
+    }
+}
+
 pub fn alive(service: &str, instance: &str) -> String {
     format!("{ROOT}/alive/{service}/{instance}")
 }
@@ -163,6 +210,23 @@ mod tests {
         assert_eq!(chunk(&k, 2), Some("reaching"));
         assert_eq!(chunk(&k, 4), Some("d7"));
         assert_eq!(chunk(&generalizer_query("t"), 2), Some("t"));
+    }
+
+    #[test]
+    fn coach_keys_name_the_session_and_the_verb() {
+        assert_eq!(coach_teacher("s1"), "dmplab/coach/s1/teacher");
+        for (key, verb) in [
+            (coach_start("s1"), "start"),
+            (coach_stop("s1"), "stop"),
+            (coach_abort("s1"), "abort"),
+            (coach_status("s1"), "status"),
+            (coach_teacher("s1"), "teacher"),
+        ] {
+            assert_eq!(coach_key(&key), Some(("s1", verb)));
+            assert!(COACH_VERBS.contains(&verb));
+        }
+        assert_eq!(coach_key("dmplab/coach/s1"), None);
+        assert_eq!(robot_coaching("humanoid"), "dmplab/robots/humanoid/coaching");
     }
 
     #[test]

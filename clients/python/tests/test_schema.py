@@ -59,6 +59,8 @@ def test_parser_sees_the_whole_file(proto):
         "BandwidthMethod",
         "ExecutionStatus",
         "ErrorCode",
+        "CoachState",
+        "TeacherFaultKind",
     }
 
 

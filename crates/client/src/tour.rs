@@ -7,7 +7,10 @@
 //! - [`robots`]: the robot tasks: requests sent to each robot's execute key, executed by the robot agents, their
 //!   execution reports collected (the humanoid reaches for an object that moves while its
 //!   vision streams estimates).
+//! - [`coaching`]: a coaching episode (`dmplab up` only): a simulated teacher drums at a new
+//!   height, the humanoid executes the estimate, stop stores it, a query at that height uses it.
 
+pub mod coaching;
 pub mod queries;
 pub mod robots;
 

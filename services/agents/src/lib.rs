@@ -7,8 +7,10 @@
 //! and the simulated robot), `plan` (validation of a received policy, off the servo thread, bounded), `intake` (the
 //! order validated policies reach the servo thread in),
 //! `servo` (the real-time loop, stepping a `dmp::PolicyStepper`), `evaluate` (task
-//! outcomes: reach error, ball landing, drum height), `service` (the Zenoh shell; it embeds the
-//! generalizer's task-model cache to re-generalize on the robot). The simulated vision stream
+//! outcomes: reach error, ball landing, drum height), `record` (the commands of a discrete
+//! execution recorded as a demonstration, Section III-E), `service` (the Zenoh shell; it embeds
+//! the generalizer's task-model cache to re-generalize on the robot; `service/coaching.rs`
+//! executes coaching streams, `service/record.rs` stores recordings). The simulated vision stream
 //! that feeds the humanoid target updates and the collection of execution reports are on the
 //! client side, in `dmplab-client`.
 
@@ -16,6 +18,7 @@ pub mod backend;
 pub mod evaluate;
 pub mod intake;
 pub mod plan;
+pub mod record;
 pub mod robot;
 pub mod service;
 pub mod servo;

@@ -12,6 +12,8 @@
 //!   re-generalizes w itself from the task's model (the generalizer's model cache, embedded here:
 //!   fetched once per library version) and swaps them in (Section III-C updates the goal only;
 //!   re-generalizing the weights as well goes beyond it).
+//! - `dmplab/robots/<id>/coaching` (CoachUpdate): the policy a coaching session is learning,
+//!   executed while it changes (`service/coaching.rs`).
 //! - `dmplab/robots/<id>/feedback` (ExecutionFeedback, ~50 Hz) and `.../report`
 //!   (ExecutionReport, one per request), in the format the policy came in.
 
@@ -36,6 +38,9 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use tracing::{info, warn};
 use zenoh::Session;
+
+mod coaching;
+mod record;
 
 /// Which robot to drive and how.
 #[derive(Debug, Clone)]
@@ -104,6 +109,8 @@ struct Shared {
     client: Client,
     models: ModelCache,
     intake: Intake,
+    coaching: coaching::Coaching,
+    recordings: record::Pending,
 }
 
 /// Starts an agent on the simulated robot of `config.kind`.
@@ -174,6 +181,8 @@ pub async fn serve_with(
         regeneralizing: AtomicBool::new(false),
         models: ModelCache::new(config.limits.max_cached_models),
         intake: Intake::new(config.settings.validation.max_in_flight),
+        coaching: Default::default(),
+        recordings: Default::default(),
         config,
     });
     let id = shared.config.id.clone();
@@ -182,6 +191,7 @@ pub async fn serve_with(
     // Out: feedback and reports, each in its policy's format.
     {
         let session = session.clone();
+        let shared = shared.clone();
         let (feedback_key, report_key) = (keys::robot_feedback(&id), keys::robot_report(&id));
         tasks.push(tokio::spawn(async move {
             loop {
@@ -199,6 +209,20 @@ pub async fn serve_with(
                     Event::Report(mut m, f) => {
                         dmplab_common::finite::report_for_wire(&mut m);
                         (&report_key, encode(f, m.as_ref()), f)
+                    }
+                    Event::Recorded(m, f, recorder) => {
+                        // Store what it commanded first, then report (service/record.rs).
+                        let (shared, session, key) =
+                            (shared.clone(), session.clone(), report_key.clone());
+                        tokio::spawn(async move {
+                            let mut m = shared.store_recording(*m, recorder).await;
+                            dmplab_common::finite::report_for_wire(&mut m);
+                            let _ = session
+                                .put(key, encode(f, &m))
+                                .encoding(payload::encoding(f))
+                                .await;
+                        });
+                        continue;
                     }
                 };
                 if let Err(e) = session
@@ -265,6 +289,10 @@ pub async fn serve_with(
         }));
     }
 
+    // In: coaching streams and record requests (service/coaching.rs, service/record.rs).
+    tasks.push(coaching::subscribe(&session, shared.clone()).await?);
+    tasks.push(record::subscribe(&session, shared.clone()).await?);
+
     // Library changes retire cached task models (used for re-generalization).
     {
         let shared = shared.clone();
@@ -330,6 +358,7 @@ impl Shared {
                 let executed = self.intake.validated(&ticket, || {
                     *self.running.lock().unwrap_or_else(|p| p.into_inner()) =
                         Some((plan.task.clone(), plan.options));
+                    self.attach_recording(&plan);
                     self.send(Command::Execute(Box::new(plan)));
                 });
                 if !executed {

@@ -10,6 +10,7 @@
 use crate::backend::{Backend, JointState, LimitViolation};
 use crate::evaluate::{Outcome, landing};
 use crate::plan::{INTEGRATOR, Plan};
+use crate::record::Recorder;
 use dmp::{PolicyStepper, StartState, Weights};
 use dmplab_proto::codec::Format;
 use dmplab_proto::v1::{self, ExecutionStatus};
@@ -37,7 +38,26 @@ pub enum Command {
         weights: Weights,
         compute_us: f64,
     },
+    /// A validated coaching update for the execution of `request_id`, swapped into its
+    /// stepper at this tick (`service/coaching.rs`).
+    Swap { request_id: String, swap: Box<Swap> },
+    /// The coaching session `request_id` ended: its execution completes.
+    EndCoaching { request_id: String },
+    /// Record what the next execution of the recorder's request commands (discrete coaching,
+    /// `service/record.rs`); sent just before its `Execute`.
+    Record(Box<Recorder>),
     Shutdown,
+}
+
+/// New weights, Omega and goal for a running periodic execution (a coaching update). The
+/// stepper keeps its state and phase, so the commanded position does not jump and the phase
+/// runs on; z is rescaled with tau so the velocity stays continuous too
+/// ([`dmp::Stepper::set_tau`]).
+#[derive(Debug, Clone)]
+pub struct Swap {
+    pub weights: Weights,
+    pub omega: f64,
+    pub goal: Vec<f64>,
 }
 
 /// What the servo thread publishes, in the format of the policy it concerns.
@@ -45,6 +65,8 @@ pub enum Command {
 pub enum Event {
     Feedback(v1::ExecutionFeedback, Format),
     Report(Box<v1::ExecutionReport>, Format),
+    /// A report whose execution recorded its commands: the async side stores them first.
+    Recorded(Box<v1::ExecutionReport>, Format, Box<Recorder>),
 }
 
 /// The servo state the async side reads to validate a new plan.
@@ -102,6 +124,10 @@ pub struct Execution {
     regeneralize_us: f64,
     /// Servo ticks executed.
     ticks: u64,
+    /// A coaching update that arrived during the approach, applied when the DMP starts.
+    pending_swap: Option<Swap>,
+    /// Records the commanded DMP ticks (discrete coaching).
+    recorder: Option<Box<Recorder>>,
 }
 
 impl Servo {
@@ -116,6 +142,7 @@ impl Servo {
         let mut velocity = vec![0.0; dof];
         let feedback_every = ((1.0 / self.feedback_hz.max(1e-3)) / dt).round().max(1.0) as u64;
         let mut active: Option<Execution> = None;
+        let mut recorder: Option<Box<Recorder>> = None;
         let mut deadline = Instant::now();
         loop {
             loop {
@@ -133,8 +160,29 @@ impl Servo {
                             self.finish(e, &state, ExecutionStatus::Preempted, &by);
                         }
                         match Execution::start(plan, &state, dt) {
-                            Ok(e) => active = Some(e),
+                            Ok(mut e) => {
+                                if recorder
+                                    .as_ref()
+                                    .is_some_and(|r| r.request_id == e.plan.request_id)
+                                {
+                                    e.recorder = recorder.take();
+                                }
+                                active = Some(e)
+                            }
                             Err((plan, message)) => self.reject(&plan, &state, &message),
+                        }
+                    }
+                    Ok(Command::Swap { request_id, swap }) => {
+                        if let Some(e) = active.as_mut()
+                            && e.plan.request_id == request_id
+                        {
+                            e.swap(*swap);
+                        }
+                    }
+                    Ok(Command::Record(r)) => recorder = Some(r),
+                    Ok(Command::EndCoaching { request_id }) => {
+                        if let Some(e) = active.take_if(|e| e.plan.request_id == request_id) {
+                            self.finish(e, &state, ExecutionStatus::Completed, "coaching ended");
                         }
                     }
                     Ok(Command::Target { query, truth }) => {
@@ -282,7 +330,7 @@ impl Servo {
         self.finish(e, state, ExecutionStatus::Aborted, &message);
     }
 
-    fn finish(&self, e: Execution, state: &JointState, status: ExecutionStatus, message: &str) {
+    fn finish(&self, mut e: Execution, state: &JointState, status: ExecutionStatus, message: &str) {
         let mut r = self.report(&e.plan, state);
         r.status = status as i32;
         r.message = message.to_string();
@@ -336,7 +384,22 @@ impl Servo {
         if !r.miss.is_finite() {
             r.miss = 0.0;
         }
-        self.send_report(r, e.plan.format);
+        match e.recorder.take() {
+            Some(rec) if status == ExecutionStatus::Completed && !rec.is_empty() => {
+                let _ = self
+                    .reports
+                    .send(Event::Recorded(Box::new(r), e.plan.format, rec));
+            }
+            Some(_) => {
+                r.record_error = Some(dmplab_common::wire::error(
+                    v1::ErrorCode::InvalidArgument,
+                    "the execution did not complete: nothing was recorded",
+                    "request_id",
+                ));
+                self.send_report(r, e.plan.format);
+            }
+            None => self.send_report(r, e.plan.format),
+        }
     }
 }
 
@@ -382,8 +445,24 @@ impl Execution {
             regeneralizations: 0,
             regeneralize_us: 0.0,
             ticks: 0,
+            pending_swap: None,
+            recorder: None,
             plan,
         })
+    }
+
+    /// Swaps a coaching update into the running stepper (at once) or, during the approach,
+    /// when the DMP starts. A swap the stepper refuses (it was validated, so it cannot be
+    /// malformed) is dropped.
+    pub fn swap(&mut self, swap: Swap) {
+        match &mut self.stage {
+            Stage::Moving(m) => {
+                let _ = m.set_weights(swap.weights);
+                let _ = m.set_tau(1.0 / swap.omega);
+                let _ = m.set_goal(&swap.goal);
+            }
+            Stage::Approach { .. } => self.pending_swap = Some(swap),
+        }
     }
 
     /// A new query from the target stream: the goal follows at the next tick.
@@ -419,6 +498,9 @@ impl Execution {
                     Ok(m) => self.stage = Stage::Moving(Box::new(m)),
                     Err(_) => return true,
                 }
+                if let Some(swap) = self.pending_swap.take() {
+                    self.swap(swap);
+                }
             }
             return false;
         }
@@ -434,6 +516,14 @@ impl Execution {
             }
         }
         motion.step();
+        if let Some(r) = self.recorder.as_mut() {
+            r.push(
+                motion.time(),
+                motion.position(),
+                motion.velocity(),
+                motion.acceleration(),
+            );
+        }
         for (d, &j) in self.plan.joints.iter().enumerate() {
             command[j] = motion.position()[d];
             velocity[j] = motion.velocity()[d];

@@ -483,6 +483,37 @@ pub fn policy_to_wire(g: &Generalized, ctx: PolicyContext<'_>) -> v1::Policy {
     p
 }
 
+/// The wire policy of a periodic DMP that no library generalized, e.g. the estimate a coaching
+/// session streams to its robot: the DMP's fields as [`policy_to_wire`] writes them (tau =
+/// 1 / Omega), the names and query of `ctx`, and a provenance holding only its compute time and
+/// the producing instance (`ctx.generalizer`).
+pub fn periodic_dmp_to_wire(d: &PeriodicDmp, ctx: PolicyContext<'_>) -> v1::Policy {
+    v1::Policy {
+        task: ctx.task.to_string(),
+        request_id: ctx.request_id.to_string(),
+        robot: ctx.robot.to_string(),
+        query: ctx.query.to_vec(),
+        kind: MovementKind::Periodic as i32,
+        gains: Some(gains_to_wire(d.gains())),
+        centers: d.basis().centers().to_vec(),
+        widths: d.basis().widths().to_vec(),
+        amplitude: d.basis().amplitude(),
+        dof_names: ctx.dof_names.to_vec(),
+        weights: d.weights().as_slice().to_vec(),
+        goal: d.goal().to_vec(),
+        tau: 1.0 / d.omega(),
+        omega: d.omega(),
+        phi0: d.phi0(),
+        provenance: Some(v1::Provenance {
+            library_version: ctx.library_version,
+            compute_time_us: ctx.compute_time_us,
+            generalizer: ctx.generalizer.to_string(),
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+}
+
 /// The DMP of a wire policy (what a robot agent integrates), validated.
 pub fn policy_from_wire(p: &v1::Policy) -> Result<Policy, v1::Error> {
     let g = p.gains.unwrap_or_default();

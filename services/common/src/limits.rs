@@ -40,6 +40,8 @@ pub enum Payload {
     Policy,
     /// A target update on a robot's target key.
     Target,
+    /// A teacher sample or a coaching session's start request (`dmplab/coach/<session>/...`).
+    Coach,
 }
 
 /// The limits of one service; see the module documentation for when each is checked. Every
@@ -113,7 +115,11 @@ impl Limits {
             Payload::Store => (self.max_store_bytes, "max_store_bytes"),
             Payload::Demonstration => (self.max_demonstration_bytes, "max_demonstration_bytes"),
             Payload::Policy => (self.max_policy_bytes, "max_policy_bytes"),
-            Payload::Delete | Payload::Config | Payload::Query | Payload::Target => {
+            Payload::Delete
+            | Payload::Config
+            | Payload::Query
+            | Payload::Target
+            | Payload::Coach => {
                 (self.max_request_bytes, "max_request_bytes")
             }
         }
@@ -220,6 +226,37 @@ impl Limits {
         count(t.query.len(), self.max_query_dim, "max_query_dim", "query")
     }
 
+    /// Checks a teacher sample: its positions and DOF names.
+    pub fn check_teacher_sample(&self, t: &v1::TeacherSample) -> Result<(), v1::Error> {
+        count(t.positions.len(), self.max_dofs, "max_dofs", "positions")?;
+        count(t.dof_names.len(), self.max_dofs, "max_dofs", "dof_names")
+    }
+
+    /// Checks a coaching session's start request: query, DOF mapping, basis and the task
+    /// configuration it carries.
+    pub fn check_coach_start(&self, s: &v1::CoachStart) -> Result<(), v1::Error> {
+        count(s.query.len(), self.max_query_dim, "max_query_dim", "query")?;
+        count(
+            s.teacher_dofs.len(),
+            self.max_dofs,
+            "max_dofs",
+            "teacher_dofs",
+        )?;
+        count(s.joints.len(), self.max_dofs, "max_dofs", "joints")?;
+        if let Some(o) = &s.options {
+            count(
+                o.n_basis as usize,
+                self.max_basis,
+                "max_basis",
+                "options.n_basis",
+            )?;
+        }
+        if let Some(c) = &s.config {
+            self.check_config(c).map_err(|e| prefixed(e, "config"))?;
+        }
+        Ok(())
+    }
+
     /// Checks the sizes of a policy, its goal model included.
     pub fn check_policy(&self, p: &v1::Policy) -> Result<(), v1::Error> {
         count(p.centers.len(), self.max_basis, "max_basis", "centers")?;
@@ -324,6 +361,7 @@ mod tests {
             (Payload::Target, 10, "max_request_bytes = 10"),
             (Payload::Config, 10, "max_request_bytes = 10"),
             (Payload::Delete, 10, "max_request_bytes = 10"),
+            (Payload::Coach, 10, "max_request_bytes = 10"),
         ] {
             assert!(l.check_payload(kind, limit).is_ok());
             breached(l.check_payload(kind, limit + 1), "payload", name);

@@ -13,16 +13,21 @@ from .client import DEFAULT_TIMEOUT, Client, Subscription, new_request_id
 from .dmp import DiscreteDmp, PeriodicDmp, Rollout, from_policy
 from .enums import (
     BandwidthMethod,
+    CoachState,
     ErrorCode,
     ExecutionStatus,
     ExtrapolationPolicy,
     MovementKind,
     NoiseModel,
     RepeatedQueries,
+    TeacherFaultKind,
     Variant,
 )
 from .errors import DmplabError
 from .messages import (
+    CoachOptions,
+    CoachStart,
+    CoachStatus,
     Demonstration,
     DemonstrationBatch,
     ExecutionFeedback,
@@ -38,6 +43,7 @@ from .messages import (
     TaskConfig,
     TaskSnapshot,
     TaskSummary,
+    TeacherSample,
     Uncertainty,
 )
 from .session import DEFAULT_ENDPOINT, add_session_args, config, config_from_args
@@ -79,6 +85,12 @@ __all__ = [
     "NoiseModel",
     "RepeatedQueries",
     "Uncertainty",
+    "CoachOptions",
+    "CoachStart",
+    "CoachState",
+    "CoachStatus",
+    "TeacherFaultKind",
+    "TeacherSample",
     "keys",
     "wire",
     "add_session_args",

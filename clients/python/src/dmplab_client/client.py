@@ -418,3 +418,43 @@ class Client:
                 self._publishers[key] = pub
         pub.put(wire.to_json(msg))
         return msg
+
+    # -- coaching (docs/coaching.md) -------------------------------------------------------
+
+    def _coach(self, session: str, verb: str, request, timeout) -> m.CoachReply:
+        keys.check_id("session", session)
+        reply = self.request(keys.coach(session, verb), request, m.CoachReply, timeout=timeout)
+        if reply.error is not None:
+            raise DmplabError(reply.error)
+        return reply
+
+    def coach_start(self, session: str, start: m.CoachStart, timeout: Optional[float] = None) -> m.CoachStatus:
+        """Starts coaching session ``session``; its teacher then sends :meth:`send_teacher_sample`."""
+        return self._coach(session, "start", start, timeout).status
+
+    def coach_stop(self, session: str, timeout: Optional[float] = None) -> m.CoachReply:
+        """Stops ``session`` and stores its last periods; the reply's ``stored`` is the ack."""
+        return self._coach(session, "stop", None, timeout)
+
+    def coach_abort(self, session: str, timeout: Optional[float] = None) -> m.CoachStatus:
+        """Ends ``session`` without storing anything."""
+        return self._coach(session, "abort", None, timeout).status
+
+    def coach_status(self, session: str, timeout: Optional[float] = None) -> m.CoachStatus:
+        return self._coach(session, "status", None, timeout).status
+
+    def subscribe_coach_status(self, session: str, callback=None) -> Subscription:
+        """The ``CoachStatus`` stream of a session (10 Hz)."""
+        return Subscription(self.session, keys.coach(session, "status"), m.CoachStatus, callback)
+
+    def send_teacher_sample(self, session: str, time: float, positions: Sequence[float], seq: int = 0) -> None:
+        """Puts one ``TeacherSample`` (positions in the session's teacher-DOF order)."""
+        key = keys.coach(session, "teacher")
+        with self._lock:
+            pub = self._publishers.get(key)
+            if pub is None:
+                keys.check_id("session", session)
+                pub = self.session.declare_publisher(key, encoding=zenoh.Encoding.APPLICATION_JSON)
+                self._publishers[key] = pub
+        msg = m.TeacherSample(time=float(time), positions=[float(v) for v in positions], seq=int(seq))
+        pub.put(wire.to_json(msg))

@@ -81,6 +81,28 @@ class ErrorCode(str, enum.Enum):
     EXTRAPOLATION = "ERROR_CODE_EXTRAPOLATION"
 
 
+class CoachState(str, enum.Enum):
+    """A coaching session's state (docs/coaching.md)."""
+
+    UNSPECIFIED = "COACH_STATE_UNSPECIFIED"
+    LEARNING = "COACH_STATE_LEARNING"
+    USABLE = "COACH_STATE_USABLE"
+    STORED = "COACH_STATE_STORED"
+    ABORTED = "COACH_STATE_ABORTED"
+
+
+class TeacherFaultKind(str, enum.Enum):
+    """Why a teacher sample was refused (or, for ``GAP``, absorbed with a warning)."""
+
+    UNSPECIFIED = "TEACHER_FAULT_KIND_UNSPECIFIED"
+    MALFORMED = "TEACHER_FAULT_KIND_MALFORMED"
+    NON_FINITE = "TEACHER_FAULT_KIND_NON_FINITE"
+    DOF_COUNT = "TEACHER_FAULT_KIND_DOF_COUNT"
+    UNKNOWN_DOF = "TEACHER_FAULT_KIND_UNKNOWN_DOF"
+    TIME_BACKWARDS = "TEACHER_FAULT_KIND_TIME_BACKWARDS"
+    GAP = "TEACHER_FAULT_KIND_GAP"
+
+
 #: Every enum by its .proto name (the name ``enum:<Name>`` field types refer to).
 ENUMS = {
     e.__name__: e
@@ -93,6 +115,8 @@ ENUMS = {
         BandwidthMethod,
         ExecutionStatus,
         ErrorCode,
+        CoachState,
+        TeacherFaultKind,
     )
 }
 

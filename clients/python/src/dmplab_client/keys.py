@@ -102,5 +102,15 @@ def robot_execute(robot: str, task: str) -> str:
     return f"{ROOT}/robots/{robot}/execute/{task}"
 
 
+robot_coaching = _robot_key("coaching")
+
+
+def coach(session: str, verb: str) -> str:
+    """``dmplab/coach/<session>/<verb>``: ``start``, ``stop``, ``abort``, ``status`` (gets
+    answered with ``CoachReply``; ``status`` is also the status stream) and ``teacher``
+    (``TeacherSample`` puts)."""
+    return f"{ROOT}/coach/{session}/{verb}"
+
+
 def alive(service: str = "*", instance: str = "*") -> str:
     return f"{ROOT}/alive/{service}/{instance}"

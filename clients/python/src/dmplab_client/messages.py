@@ -34,12 +34,14 @@ from .dmp import DiscreteDmp, PeriodicDmp, Rollout, from_policy
 from .enums import (  # noqa: F401
     ENUMS,
     BandwidthMethod,
+    CoachState,
     ErrorCode,
     ExecutionStatus,
     ExtrapolationPolicy,
     MovementKind,
     NoiseModel,
     RepeatedQueries,
+    TeacherFaultKind,
     Variant,
     enum_names,
 )
@@ -519,6 +521,101 @@ class ExecutionReport(Message):
     start_latency: float = double(16)
     regeneralizations: int = uint32(17)
     regeneralize_time_us: float = double(18)
+    recorded: Optional[StoreAck] = message_field(19, "StoreAck")
+    record_error: Optional[Error] = message_field(20, "Error")
+
+
+# Coaching (docs/coaching.md).
+
+
+@dataclass
+class TeacherSample(Message):
+    time: float = double(1)
+    dof_names: List[str] = strings(2)
+    positions: List[float] = doubles(3)
+    seq: int = uint64(4)
+
+
+@dataclass
+class CoachOptions(Message):
+    initial_omega: float = double(1)
+    n_basis: int = uint32(2)
+    memory: float = double(3)
+    publish_hz: float = double(4)
+    store_periods: int = uint32(5)
+    max_gap: float = double(6)
+    reorder_window: float = double(7)
+    usable_omega_change: float = double(8)
+    usable_residual: float = double(9)
+    coupling: float = double(10)
+    eta: float = double(11)
+
+
+@dataclass
+class CoachStart(Message):
+    session: str = string(1)
+    task: str = string(2)
+    robot: str = string(3)
+    query: List[float] = doubles(4)
+    teacher_dofs: List[str] = strings(5)
+    joints: List[str] = strings(6)
+    options: Optional[CoachOptions] = message_field(7, "CoachOptions")
+    config: Optional[TaskConfig] = message_field(8, "TaskConfig")
+
+
+@dataclass
+class TeacherFault(Message):
+    kind: str = enum_field(1, TeacherFaultKind)
+    error: Optional[Error] = message_field(2, "Error")
+    time: float = double(3)
+    seq: int = uint64(4)
+
+
+@dataclass
+class CoachStatus(Message):
+    session: str = string(1)
+    task: str = string(2)
+    robot: str = string(3)
+    state: str = enum_field(4, CoachState)
+    time: float = double(5)
+    omega: float = double(6)
+    omega_change: float = double(7)
+    residual: float = double(8)
+    samples: int = uint64(9)
+    dropped: int = uint64(10)
+    late: int = uint64(11)
+    faults: int = uint64(12)
+    policies: int = uint64(13)
+    recent_faults: List[TeacherFault] = message_list(14, "TeacherFault")
+    phase: float = double(15)
+    cycles: int = uint64(16)
+    delay_ms_mean: float = double(17)
+    delay_ms_max: float = double(18)
+    message: str = string(19)
+
+
+@dataclass
+class CoachReply(Message):
+    status: Optional[CoachStatus] = message_field(1, "CoachStatus")
+    error: Optional[Error] = message_field(2, "Error")
+    stored: Optional[StoreAck] = message_field(3, "StoreAck")
+
+
+@dataclass
+class CoachUpdate(Message):
+    session: str = string(1)
+    seq: int = uint64(2)
+    policy: Optional[Policy] = message_field(3, "Policy")
+    finished: bool = boolean(4)
+    teacher_time: float = double(5)
+
+
+@dataclass
+class RecordRequest(Message):
+    request_id: str = string(1)
+    task: str = string(2)
+    query: List[float] = doubles(3)
+    id: str = string(4)
 
 
 #: Every message class by its .proto name (registered, so the codec finds sub-message classes).
@@ -556,6 +653,14 @@ MESSAGES = register(
         LimitEvent,
         ExecutionReport,
         Error,
+        TeacherSample,
+        CoachOptions,
+        CoachStart,
+        TeacherFault,
+        CoachStatus,
+        CoachReply,
+        CoachUpdate,
+        RecordRequest,
     )
 )
 

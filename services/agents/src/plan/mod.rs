@@ -29,7 +29,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 mod bounds;
+mod swap;
 pub use bounds::{InvalidBounds, ValidationBounds};
+pub use swap::validate_swap;
 
 /// A validated policy, ready for the servo thread.
 #[derive(Debug, Clone)]
