@@ -98,7 +98,20 @@ fn is_swapped(j: usize) -> bool {
 /// start, with the reordering of [`is_swapped`].
 async fn stream(client: &Session, session: &str, samples: &[v1::TeacherSample], scale: f64) {
     let key = keys::coach_teacher(session);
-    let publisher = client.declare_publisher(key).await.unwrap();
+    // With its encoding: a protobuf TeacherSample starts with the tag 0x09 (a tab), and when the
+    // time's first byte happens to be '{' an unlabelled payload would be sniffed as JSON.
+    let publisher = client
+        .declare_publisher(key)
+        .encoding(zenoh::bytes::Encoding::APPLICATION_PROTOBUF)
+        .await
+        .unwrap();
+    // Samples put before the coach's subscription is known here would be lost.
+    for _ in 0..250 {
+        if publisher.matching_status().await.unwrap().matching() {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
     let started = tokio::time::Instant::now();
     let mut j = 0;
     while j < samples.len() {
@@ -390,8 +403,9 @@ async fn bad_teacher_input_gives_typed_faults_and_nothing_is_stored_without_stop
     let key = keys::coach_teacher("bad");
     let ok = samples(3.0);
     let put = |s: &v1::TeacherSample| encode(Format::Protobuf, s);
+    let protobuf = zenoh::bytes::Encoding::APPLICATION_PROTOBUF;
     for s in &ok[..200] {
-        lab.client.put(&key, put(s)).await.unwrap();
+        lab.client.put(&key, put(s)).encoding(protobuf.clone()).await.unwrap();
     }
     let mut nan = ok[200].clone();
     nan.positions[1] = f64::NAN;
@@ -403,7 +417,7 @@ async fn bad_teacher_input_gives_typed_faults_and_nothing_is_stored_without_stop
     after_gap.time += 1.5;
     lab.client.put(&key, vec![0x0a, 0xff, 0x01]).await.unwrap();
     for s in [&nan, &short, &backwards, &after_gap] {
-        lab.client.put(&key, put(s)).await.unwrap();
+        lab.client.put(&key, put(s)).encoding(protobuf.clone()).await.unwrap();
     }
     tokio::time::sleep(Duration::from_millis(400)).await;
     let faults: Vec<v1::TeacherFault> = seen
@@ -431,8 +445,9 @@ async fn bad_teacher_input_gives_typed_faults_and_nothing_is_stored_without_stop
     assert_eq!(faults[1].error.as_ref().unwrap().field, "positions");
     assert_eq!(faults[3].error.as_ref().unwrap().field, "time");
     let status = status_of(&lab.coach(&keys::coach_status("bad"), None).await).clone();
-    // 200 good samples and the one after the gap were absorbed; four were dropped.
-    assert_eq!((status.samples, status.faults, status.dropped), (201, 5, 4));
+    // 200 good samples and the one after the gap were absorbed; the three refused numbered
+    // samples were dropped (the undecodable one has no number, and none is missing).
+    assert_eq!((status.samples, status.faults, status.dropped), (201, 5, 3));
 
     // Stop with too little recorded since the gap: refused, the session goes on.
     let refused = lab.coach(&keys::coach_stop("bad"), None).await;

@@ -72,6 +72,26 @@ impl Teacher {
         Ok(Self { publisher, seq: 0 })
     }
 
+    /// Waits until a coach subscribes to the session's teacher key (samples put before that
+    /// are lost), at most `timeout`; whether one does.
+    pub async fn wait_for_coach(&self, timeout: std::time::Duration) -> bool {
+        let deadline = tokio::time::Instant::now() + timeout;
+        loop {
+            if self
+                .publisher
+                .matching_status()
+                .await
+                .is_ok_and(|m| m.matching())
+            {
+                return true;
+            }
+            if tokio::time::Instant::now() >= deadline {
+                return false;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+    }
+
     /// One sample at teacher time `time`, positions in the session's teacher-DOF order.
     pub async fn send(&mut self, time: f64, positions: &[f64]) -> anyhow::Result<()> {
         self.seq += 1;

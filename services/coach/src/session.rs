@@ -185,10 +185,14 @@ impl Coaching {
         self.teacher_dofs.len()
     }
 
-    /// Counts a sample the service refused before it got here (e.g. one that did not decode).
+    /// Counts a sample the service refused before it got here (one that did not decode): a
+    /// fault, and a dropped sample unless the teacher numbers its samples (then the gap in the
+    /// numbers counts it, once).
     pub fn count_fault(&mut self) {
         self.faults += 1;
-        self.dropped += 1;
+        if self.last_seq == 0 {
+            self.dropped += 1;
+        }
     }
 
     /// Checks and absorbs one teacher sample; a refused sample changes nothing but the counters.
@@ -198,6 +202,8 @@ impl Coaching {
             Err(_) => {
                 self.faults += 1;
                 self.dropped += 1;
+                // Its number is not missing: it was dropped (counted here, once).
+                self.last_seq = self.last_seq.max(sample.seq);
             }
             Ok(Absorbed::Gap(_)) => self.faults += 1,
             Ok(Absorbed::Late) => self.late += 1,
@@ -290,7 +296,8 @@ impl Coaching {
         }
         // Accepted from here on.
         if seq > 0 {
-            if self.last_seq > 0 && seq > self.last_seq + 1 {
+            // Missing numbers count as dropped, those before the first received one too.
+            if seq > self.last_seq + 1 {
                 self.dropped += seq - self.last_seq - 1;
             }
             self.last_seq = self.last_seq.max(seq);

@@ -90,6 +90,10 @@ pub async fn run(session: &zenoh::Session, client: &Client) -> Result<CoachingRo
     client.coach_start(SESSION, &start).await.map_err(wire)?;
     let (_sub, mut statuses) = crate::coach::statuses(session, SESSION).await?;
     let mut teacher = Teacher::new(session, SESSION).await?;
+    anyhow::ensure!(
+        teacher.wait_for_coach(Duration::from_secs(5)).await,
+        "no coach subscribes to the teacher key"
+    );
     let started = tokio::time::Instant::now();
     let n = (TEACH_SECONDS / h) as usize;
     for j in 0..n {

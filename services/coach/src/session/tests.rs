@@ -103,7 +103,7 @@ fn bad_teacher_samples_are_typed_faults() {
     named.dof_names = ["c", "b", "a"].map(String::from).to_vec();
     assert_eq!(c.absorb(&named), Ok(Absorbed::Sample));
     let s = c.status();
-    // Five faults, and seq 101..=104 missing.
+    // Five faults (dropped, numberless), and seq 101..=104 missing.
     assert_eq!((s.faults, s.dropped, s.late, s.samples), (5, 5 + 4, 1, 101));
     match c.absorb(&sample(2.5, vec![0.0; 3], 0)) {
         Ok(Absorbed::Gap(f)) => assert_eq!(f.kind, TeacherFaultKind::Gap),
