@@ -165,14 +165,27 @@ async fn finish(
 fn header() -> String {
     format!(
         "{:<8} {:>8} {:>10} {:>9} {:>9} {:>8} {:>7} {:>5} {:>6} {:>8} {:>9}  message",
-        "state", "time(s)", "Omega", "dOmega%", "residual", "samples", "dropped", "late", "faults",
-        "policies", "delay(ms)"
+        "state",
+        "time(s)",
+        "Omega",
+        "dOmega%",
+        "residual",
+        "samples",
+        "dropped",
+        "late",
+        "faults",
+        "policies",
+        "delay(ms)"
     )
 }
 
 fn line(s: &v1::CoachStatus) -> String {
     let state = v1::CoachState::try_from(s.state)
-        .map(|c| c.as_str_name().trim_start_matches("COACH_STATE_").to_lowercase())
+        .map(|c| {
+            c.as_str_name()
+                .trim_start_matches("COACH_STATE_")
+                .to_lowercase()
+        })
         .unwrap_or_else(|_| "?".into());
     let mut out = format!(
         "{state:<8} {:>8.2} {:>10.5} {:>9.3} {:>9.4} {:>8} {:>7} {:>5} {:>6} {:>8} {:>9.2}  {}",
@@ -190,10 +203,17 @@ fn line(s: &v1::CoachStatus) -> String {
     );
     for f in &s.recent_faults {
         let kind = v1::TeacherFaultKind::try_from(f.kind)
-            .map(|k| k.as_str_name().trim_start_matches("TEACHER_FAULT_KIND_").to_string())
+            .map(|k| {
+                k.as_str_name()
+                    .trim_start_matches("TEACHER_FAULT_KIND_")
+                    .to_string()
+            })
             .unwrap_or_default();
         let message = f.error.as_ref().map_or("", |e| e.message.as_str());
-        out.push_str(&format!("\n  fault {kind} at t = {:.3} s: {message}", f.time));
+        out.push_str(&format!(
+            "\n  fault {kind} at t = {:.3} s: {message}",
+            f.time
+        ));
     }
     out
 }

@@ -255,7 +255,10 @@ async fn coaching_tracks_a_frequency_step_and_stores_the_last_five_periods() {
     let lab = lab("coach-learn", None).await;
     let seen = statuses(&lab.client, "learn").await;
     let reply = lab
-        .coach(&keys::coach_start("learn"), Some(&start_request("coach-learn", "")))
+        .coach(
+            &keys::coach_start("learn"),
+            Some(&start_request("coach-learn", "")),
+        )
         .await;
     assert_eq!(status_of(&reply).state, CoachState::Learning as i32);
     let sent = samples(40.0);
@@ -266,11 +269,19 @@ async fn coaching_tracks_a_frequency_step_and_stores_the_last_five_periods() {
     let status = status_of(&lab.coach(&keys::coach_status("learn"), None).await).clone();
     let swapped = (0..sent.len() - 1).filter(|&j| is_swapped(j)).count() as u64;
     assert_eq!(status.samples, sent.len() as u64 - swapped);
-    assert_eq!((status.late, status.dropped, status.faults), (swapped, swapped, 0));
+    assert_eq!(
+        (status.late, status.dropped, status.faults),
+        (swapped, swapped, 0)
+    );
     assert_eq!(status.state, CoachState::Usable as i32);
 
     // Omega from the status stream, against the truth at each status's teacher time.
-    let omegas: Vec<(f64, f64)> = seen.lock().unwrap().iter().map(|s| (s.time, s.omega)).collect();
+    let omegas: Vec<(f64, f64)> = seen
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|s| (s.time, s.omega))
+        .collect();
     assert!(omegas.len() > 30, "{} statuses", omegas.len());
     let last_outside = |from: f64, to: f64| {
         omegas
@@ -288,8 +299,14 @@ async fn coaching_tracks_a_frequency_step_and_stores_the_last_five_periods() {
         status.residual
     );
     assert!(settle < 10.0, "Omega outside 1 % until {settle} s");
-    assert!(resettle < STEP_AT + 10.0, "Omega outside 1 % until {resettle} s");
-    assert!(omegas.iter().any(|(t, _)| *t > 38.0), "the stream reached the end");
+    assert!(
+        resettle < STEP_AT + 10.0,
+        "Omega outside 1 % until {resettle} s"
+    );
+    assert!(
+        omegas.iter().any(|(t, _)| *t > 38.0),
+        "the stream reached the end"
+    );
 
     // Stop: one demonstration, one version bump.
     let before = lab.api().tasks().await.unwrap().tasks.len();
@@ -297,7 +314,10 @@ async fn coaching_tracks_a_frequency_step_and_stores_the_last_five_periods() {
     let final_status = status_of(&reply).clone();
     assert_eq!(final_status.state, CoachState::Stored as i32);
     let ack = reply.stored.clone().expect("a store ack");
-    assert_eq!((ack.version, ack.ids.as_slice()), (1, &["coach-learn".to_string()][..]));
+    assert_eq!(
+        (ack.version, ack.ids.as_slice()),
+        (1, &["coach-learn".to_string()][..])
+    );
     assert_eq!(lab.api().tasks().await.unwrap().tasks.len(), before + 1);
     let snapshot = lab.api().snapshot("coach-learn").await.unwrap();
     assert_eq!(snapshot.version, 1);
@@ -397,7 +417,9 @@ async fn bad_teacher_input_gives_typed_faults_and_nothing_is_stored_without_stop
     assert_eq!(error_of(&unknown).code, ErrorCode::InvalidArgument as i32);
     let mut bad_start = start_request("coach-bad", "");
     bad_start.query = vec![f64::NAN];
-    let refused = lab.coach(&keys::coach_start("bad2"), Some(&bad_start)).await;
+    let refused = lab
+        .coach(&keys::coach_start("bad2"), Some(&bad_start))
+        .await;
     assert_eq!(error_of(&refused).field, "query");
 
     let key = keys::coach_teacher("bad");
@@ -405,7 +427,11 @@ async fn bad_teacher_input_gives_typed_faults_and_nothing_is_stored_without_stop
     let put = |s: &v1::TeacherSample| encode(Format::Protobuf, s);
     let protobuf = zenoh::bytes::Encoding::APPLICATION_PROTOBUF;
     for s in &ok[..200] {
-        lab.client.put(&key, put(s)).encoding(protobuf.clone()).await.unwrap();
+        lab.client
+            .put(&key, put(s))
+            .encoding(protobuf.clone())
+            .await
+            .unwrap();
     }
     let mut nan = ok[200].clone();
     nan.positions[1] = f64::NAN;
@@ -417,7 +443,11 @@ async fn bad_teacher_input_gives_typed_faults_and_nothing_is_stored_without_stop
     after_gap.time += 1.5;
     lab.client.put(&key, vec![0x0a, 0xff, 0x01]).await.unwrap();
     for s in [&nan, &short, &backwards, &after_gap] {
-        lab.client.put(&key, put(s)).encoding(protobuf.clone()).await.unwrap();
+        lab.client
+            .put(&key, put(s))
+            .encoding(protobuf.clone())
+            .await
+            .unwrap();
     }
     tokio::time::sleep(Duration::from_millis(400)).await;
     let faults: Vec<v1::TeacherFault> = seen
@@ -452,20 +482,39 @@ async fn bad_teacher_input_gives_typed_faults_and_nothing_is_stored_without_stop
     // Stop with too little recorded since the gap: refused, the session goes on.
     let refused = lab.coach(&keys::coach_stop("bad"), None).await;
     assert!(error_of(&refused).message.contains("keep demonstrating"));
-    assert!(lab.api().tasks().await.unwrap().tasks.iter().all(|t| t.task != "coach-bad"));
+    assert!(
+        lab.api()
+            .tasks()
+            .await
+            .unwrap()
+            .tasks
+            .iter()
+            .all(|t| t.task != "coach-bad")
+    );
     let aborted = lab.coach(&keys::coach_abort("bad"), None).await;
     assert_eq!(status_of(&aborted).state, CoachState::Aborted as i32);
     assert!(aborted.stored.is_none());
-    assert!(lab.api().tasks().await.unwrap().tasks.iter().all(|t| t.task != "coach-bad"));
+    assert!(
+        lab.api()
+            .tasks()
+            .await
+            .unwrap()
+            .tasks
+            .iter()
+            .all(|t| t.task != "coach-bad")
+    );
     // The session is gone.
     let gone = lab.coach(&keys::coach_status("bad"), None).await;
     assert_eq!(error_of(&gone).field, "session");
 }
 
+/// Every command with the instant it was given.
+type Commands = Arc<Mutex<Vec<(Instant, Vec<f64>)>>>;
+
 /// A simulated robot that records every command (the servo commands once per tick).
 struct Recording {
     robot: SimRobot,
-    commands: Arc<Mutex<Vec<(Instant, Vec<f64>)>>>,
+    commands: Commands,
 }
 
 impl Backend for Recording {
@@ -525,8 +574,11 @@ async fn the_robot_executes_the_coaching_stream_without_jumps() {
         .await
         .unwrap();
     let seen = statuses(&lab.client, "drive").await;
-    lab.coach(&keys::coach_start("drive"), Some(&start_request("coach-robot", "humanoid")))
-        .await;
+    lab.coach(
+        &keys::coach_start("drive"),
+        Some(&start_request("coach-robot", "humanoid")),
+    )
+    .await;
     const SCALE: f64 = 4.0;
     let streamed = Instant::now();
     stream(&lab.client, "drive", &samples(48.0), SCALE).await;
@@ -537,14 +589,25 @@ async fn the_robot_executes_the_coaching_stream_without_jumps() {
         .find(|s| s.state == CoachState::Usable as i32)
         .map(|s| s.time)
         .expect("the estimate became usable");
-    let delays: Vec<f64> = seen.lock().unwrap().iter().map(|s| s.delay_ms_mean).filter(|d| *d > 0.0).collect();
+    let delays: Vec<f64> = seen
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|s| s.delay_ms_mean)
+        .filter(|d| *d > 0.0)
+        .collect();
     let reply = lab.coach(&keys::coach_stop("drive"), None).await;
     assert_eq!(status_of(&reply).state, CoachState::Stored as i32);
     let report = reports
         .wait("drive", Duration::from_secs(10))
         .await
         .expect("a report for the coaching execution");
-    assert_eq!(report.status, ExecutionStatus::Completed as i32, "{}", report.message);
+    assert_eq!(
+        report.status,
+        ExecutionStatus::Completed as i32,
+        "{}",
+        report.message
+    );
 
     let commands = commands.lock().unwrap().clone();
     let updates = updates.lock().unwrap().clone();
@@ -576,7 +639,10 @@ async fn the_robot_executes_the_coaching_stream_without_jumps() {
             worst = worst.max((w[1][j] - w[0][j]).abs() / (l.max_velocity * dt));
         }
     }
-    eprintln!("largest commanded step per tick: {:.3} of velocity limit x period", worst);
+    eprintln!(
+        "largest commanded step per tick: {:.3} of velocity limit x period",
+        worst
+    );
     assert!(worst <= 1.0 + 1e-9, "a step of {worst} x the limit");
 
     // Steady state: the last two periods of the execution (teacher at 0.6 Hz, Omega settled)
@@ -623,8 +689,15 @@ fn the_simulated_teacher_is_jittered_increasing_and_two_harmonic() {
     let s = samples(48.0);
     assert_eq!(s.len(), 4800);
     assert!(s.windows(2).all(|w| w[1].time > w[0].time));
-    assert!(s.iter().enumerate().all(|(j, x)| (x.time - j as f64 * 0.01).abs() <= 0.002));
-    assert!(s.iter().any(|x| (x.time * 100.0 - (x.time * 100.0).round()).abs() > 0.1));
+    assert!(
+        s.iter()
+            .enumerate()
+            .all(|(j, x)| (x.time - j as f64 * 0.01).abs() <= 0.002)
+    );
+    assert!(
+        s.iter()
+            .any(|x| (x.time * 100.0 - (x.time * 100.0).round()).abs() > 0.1)
+    );
     let a = amplitudes();
     assert!(a.iter().all(|&a| a > 0.05));
 }
@@ -659,7 +732,10 @@ async fn a_discrete_execution_stores_what_the_agent_commanded() {
         ..Default::default()
     };
     lab.client
-        .put(keys::robot_record("humanoid"), encode(Format::Protobuf, &record))
+        .put(
+            keys::robot_record("humanoid"),
+            encode(Format::Protobuf, &record),
+        )
         .await
         .unwrap();
     tokio::time::sleep(Duration::from_millis(200)).await;
@@ -675,16 +751,30 @@ async fn a_discrete_execution_stores_what_the_agent_commanded() {
         ..Default::default()
     };
     lab.client
-        .put(keys::robot_target("humanoid"), encode(Format::Protobuf, &target))
+        .put(
+            keys::robot_target("humanoid"),
+            encode(Format::Protobuf, &target),
+        )
         .await
         .unwrap();
     let report = reports
         .wait("rec1", Duration::from_secs(30))
         .await
         .expect("a report");
-    assert_eq!(report.status, ExecutionStatus::Completed as i32, "{}", report.message);
-    let ack = report.recorded.clone().unwrap_or_else(|| panic!("{:?}", report.record_error));
-    assert_eq!((ack.task.as_str(), ack.version), ("humanoid-reach-taught", 1));
+    assert_eq!(
+        report.status,
+        ExecutionStatus::Completed as i32,
+        "{}",
+        report.message
+    );
+    let ack = report
+        .recorded
+        .clone()
+        .unwrap_or_else(|| panic!("{:?}", report.record_error));
+    assert_eq!(
+        (ack.task.as_str(), ack.version),
+        ("humanoid-reach-taught", 1)
+    );
     let snapshot = lab.api().snapshot("humanoid-reach-taught").await.unwrap();
     let [demo] = snapshot.demonstrations.as_slice() else {
         panic!("{} demonstrations", snapshot.demonstrations.len())
@@ -699,7 +789,11 @@ async fn a_discrete_execution_stores_what_the_agent_commanded() {
     let commands = commands.lock().unwrap().clone();
     assert!(commands.len() >= n);
     for (k, (_, c)) in commands[commands.len() - n..].iter().enumerate() {
-        assert_eq!(&demo.positions[k * dofs..(k + 1) * dofs], &c[..], "tick {k}");
+        assert_eq!(
+            &demo.positions[k * dofs..(k + 1) * dofs],
+            &c[..],
+            "tick {k}"
+        );
     }
     // It ends at the goal the target update moved it to, not at the policy's.
     let goal_b = lab
@@ -709,7 +803,13 @@ async fn a_discrete_execution_stores_what_the_agent_commanded() {
         .unwrap()
         .goal;
     let end = &demo.positions[(n - 1) * dofs..];
-    let dist = |g: &[f64]| g.iter().zip(end).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    let dist = |g: &[f64]| {
+        g.iter()
+            .zip(end)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
     eprintln!(
         "recorded {n} ticks; final commanded posture {:.4} rad from the moved goal, {:.4} rad from the policy's",
         dist(&goal_b),

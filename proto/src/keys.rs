@@ -226,7 +226,10 @@ mod tests {
             assert!(COACH_VERBS.contains(&verb));
         }
         assert_eq!(coach_key("dmplab/coach/s1"), None);
-        assert_eq!(robot_coaching("humanoid"), "dmplab/robots/humanoid/coaching");
+        assert_eq!(
+            robot_coaching("humanoid"),
+            "dmplab/robots/humanoid/coaching"
+        );
     }
 
     #[test]

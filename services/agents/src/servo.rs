@@ -40,9 +40,14 @@ pub enum Command {
     },
     /// A validated coaching update for the execution of `request_id`, swapped into its
     /// stepper at this tick (`service/coaching.rs`).
-    Swap { request_id: String, swap: Box<Swap> },
+    Swap {
+        request_id: String,
+        swap: Box<Swap>,
+    },
     /// The coaching session `request_id` ended: its execution completes.
-    EndCoaching { request_id: String },
+    EndCoaching {
+        request_id: String,
+    },
     /// Record what the next execution of the recorder's request commands (discrete coaching,
     /// `service/record.rs`); sent just before its `Execute`.
     Record(Box<Recorder>),

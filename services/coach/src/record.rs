@@ -75,10 +75,18 @@ impl Record {
     /// The samples of the last `periods` periods of `omega`: those later than
     /// `t_last - periods 2 pi / omega`, provided the record reaches back that far (else
     /// INVALID_ARGUMENT saying how much it holds).
-    pub fn last_periods(&self, periods: usize, omega: f64) -> Result<(Vec<f64>, Vec<f64>), v1::Error> {
+    pub fn last_periods(
+        &self,
+        periods: usize,
+        omega: f64,
+    ) -> Result<(Vec<f64>, Vec<f64>), v1::Error> {
         let window = periods as f64 * TWO_PI / omega;
         let (Some(&first), Some(&last)) = (self.times.front(), self.times.back()) else {
-            return Err(error(ErrorCode::InvalidArgument, "no teacher samples recorded", ""));
+            return Err(error(
+                ErrorCode::InvalidArgument,
+                "no teacher samples recorded",
+                "",
+            ));
         };
         if !(omega.is_finite() && omega > 0.0) || last - first < window {
             return Err(error(

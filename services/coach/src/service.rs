@@ -14,8 +14,8 @@ use crate::settings::Start;
 use dmplab_client::Client;
 use dmplab_common::convert::{PolicyContext, periodic_dmp_to_wire};
 use dmplab_common::limits::{Limits, Payload};
-use dmplab_common::wire::error;
 use dmplab_common::payload;
+use dmplab_common::wire::error;
 use dmplab_proto::codec::{Format, encode};
 use dmplab_proto::keys;
 use dmplab_proto::v1::{self, CoachState, ErrorCode, TeacherFaultKind};
@@ -136,7 +136,12 @@ impl Live {
 
     /// The next coaching update, when the estimate is usable and has news.
     fn update(&mut self, instance: &str) -> Option<v1::CoachUpdate> {
-        if !self.coaching.usable() || self.coaching.samples() == self.published_samples {
+        if !self.coaching.usable() {
+            // Nothing is published yet: the delay counts from samples of a usable estimate.
+            self.unpublished_since = None;
+            return None;
+        }
+        if self.coaching.samples() == self.published_samples {
             return None;
         }
         let started = Instant::now();
@@ -154,7 +159,11 @@ impl Live {
                 ..Default::default()
             },
         );
-        let finite = policy.weights.iter().chain(&policy.goal).chain([&policy.omega, &policy.phi0]);
+        let finite = policy
+            .weights
+            .iter()
+            .chain(&policy.goal)
+            .chain([&policy.omega, &policy.phi0]);
         if !finite.into_iter().all(|v| v.is_finite()) {
             return None;
         }
@@ -290,7 +299,9 @@ impl Shared {
             .map(|s| reply(s, None)),
             _ => Err(error(
                 ErrorCode::InvalidArgument,
-                format!("{key}: the coach answers gets on .../start, .../stop, .../abort and .../status"),
+                format!(
+                    "{key}: the coach answers gets on .../start, .../stop, .../abort and .../status"
+                ),
                 "",
             )),
         };
@@ -313,7 +324,9 @@ impl Shared {
         query: &zenoh::query::Query,
     ) -> Result<v1::CoachReply, v1::Error> {
         let (format, decoded) = payload::decode_within::<v1::CoachStart>(
-            query.encoding().unwrap_or(&zenoh::bytes::Encoding::default()),
+            query
+                .encoding()
+                .unwrap_or(&zenoh::bytes::Encoding::default()),
             query.payload(),
             &self.config.limits,
             Payload::Coach,
@@ -404,7 +417,12 @@ impl Shared {
     }
 
     /// Ends `session`: no more policies, the robot told to finish, a final status.
-    async fn end(&self, live: &Arc<Mutex<Live>>, state: CoachState, message: String) -> v1::CoachStatus {
+    async fn end(
+        &self,
+        live: &Arc<Mutex<Live>>,
+        state: CoachState,
+        message: String,
+    ) -> v1::CoachStatus {
         let (status, robot, session, format, seq) = {
             let mut l = lock(live);
             l.publisher.abort();
@@ -428,7 +446,8 @@ impl Shared {
             };
             self.put(&keys::robot_coaching(&robot), &end, format).await;
         }
-        self.put(&keys::coach_status(&session), &status, format).await;
+        self.put(&keys::coach_status(&session), &status, format)
+            .await;
         status
     }
 

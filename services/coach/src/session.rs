@@ -196,7 +196,7 @@ impl Coaching {
     }
 
     /// Checks and absorbs one teacher sample; a refused sample changes nothing but the counters.
-    pub fn absorb(&mut self, sample: &v1::TeacherSample) -> Result<Absorbed, Fault> {
+    pub fn absorb(&mut self, sample: &v1::TeacherSample) -> Result<Absorbed, Box<Fault>> {
         let result = self.absorb_inner(sample);
         match &result {
             Err(_) => {
@@ -212,9 +212,10 @@ impl Coaching {
         result
     }
 
-    fn absorb_inner(&mut self, s: &v1::TeacherSample) -> Result<Absorbed, Fault> {
+    fn absorb_inner(&mut self, s: &v1::TeacherSample) -> Result<Absorbed, Box<Fault>> {
         let (t, seq) = (s.time, s.seq);
-        let fault = |kind, message: String, field: &str| Fault::new(kind, message, field, t, seq);
+        let fault =
+            |kind, message: String, field: &str| Box::new(Fault::new(kind, message, field, t, seq));
         let dofs = self.dofs();
         if s.positions.len() != dofs {
             return Err(fault(
@@ -283,7 +284,7 @@ impl Coaching {
                 ));
             }
             if t - last > self.settings.max_gap {
-                gap = Some(fault(
+                gap = Some(*fault(
                     TeacherFaultKind::Gap,
                     format!(
                         "{:.3} s without a sample (more than max_gap = {} s): the record restarts",
@@ -332,9 +333,7 @@ impl Coaching {
                 .settings
                 .warmup
                 .max((TWO_PI / self.settings.initial_omega).min(5.0));
-            if (span >= warmup && self.warmup.len() >= 8)
-                || self.warmup.len() >= 10_000
-            {
+            if (span >= warmup && self.warmup.len() >= 8) || self.warmup.len() >= 10_000 {
                 self.start_learner();
             }
             return;
@@ -382,7 +381,12 @@ impl Coaching {
                 d.velocity[k],
                 d.acceleration[k],
             );
-            let predicted: f64 = l.row.iter().zip(&w[k * n..(k + 1) * n]).map(|(x, w)| x * w).sum();
+            let predicted: f64 = l
+                .row
+                .iter()
+                .zip(&w[k * n..(k + 1) * n])
+                .map(|(x, w)| x * w)
+                .sum();
             e2 += (target - predicted).powi(2);
             l.target_mean[k] += alpha * (target - l.target_mean[k]);
             f2 += (target - l.target_mean[k]).powi(2);
@@ -390,9 +394,8 @@ impl Coaching {
         l.error_power += alpha * (e2 - l.error_power);
         l.target_power += alpha * (f2 - l.target_power);
         self.omega_history.push(middle, omega);
-        self.record.trim(
-            2.0 * self.settings.store_periods as f64 * TWO_PI / omega.max(0.1) + 1.0,
-        );
+        self.record
+            .trim(2.0 * self.settings.store_periods as f64 * TWO_PI / omega.max(0.1) + 1.0);
         if !self.usable && self.usable_now().is_ok() {
             self.usable = true;
         }
@@ -427,7 +430,11 @@ impl Coaching {
             .collect();
         let mut steps: Vec<f64> = self.warmup.windows(2).map(|w| w[1].0 - w[0].0).collect();
         steps.sort_by(f64::total_cmp);
-        let nominal_dt = steps.get(steps.len() / 2).copied().unwrap_or(0.01).max(1e-6);
+        let nominal_dt = steps
+            .get(steps.len() / 2)
+            .copied()
+            .unwrap_or(0.01)
+            .max(1e-6);
         let mut config = OnlinePeriodicConfig::new(dofs, self.settings.initial_omega);
         config.lead_dof = lead;
         config.shape = PeriodicShape::new(self.settings.n_basis);
@@ -479,9 +486,7 @@ impl Coaching {
                 self.settings.usable_cycles
             ));
         }
-        let (change, covered) = self
-            .omega_history
-            .change(l.learnt_time, l.learner.omega());
+        let (change, covered) = self.omega_history.change(l.learnt_time, l.learner.omega());
         if !covered || change >= self.settings.usable_omega_change {
             return Err(format!(
                 "Omega still changing ({:.2} % over the last second)",
@@ -489,7 +494,7 @@ impl Coaching {
             ));
         }
         let residual = self.residual();
-        if !(residual < self.settings.usable_residual) {
+        if residual.is_nan() || residual >= self.settings.usable_residual {
             return Err(format!("RLS residual {residual:.3} too large"));
         }
         Ok(())

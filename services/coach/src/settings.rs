@@ -103,7 +103,12 @@ impl Settings {
                 "usable_omega_change",
                 1.0,
             )?,
-            usable_residual: pick(o.usable_residual, d.usable_residual, "usable_residual", 10.0)?,
+            usable_residual: pick(
+                o.usable_residual,
+                d.usable_residual,
+                "usable_residual",
+                10.0,
+            )?,
             coupling: pick(o.coupling, d.coupling, "coupling", 1e4)?,
             eta: pick(o.eta, d.eta, "eta", 1e4)?,
             ..d

@@ -119,9 +119,7 @@ impl Limits {
             | Payload::Config
             | Payload::Query
             | Payload::Target
-            | Payload::Coach => {
-                (self.max_request_bytes, "max_request_bytes")
-            }
+            | Payload::Coach => (self.max_request_bytes, "max_request_bytes"),
         }
     }
 

@@ -51,7 +51,11 @@ pub fn validate_swap(
     }
     let period = std::f64::consts::TAU / p.omega();
     let settle = (0.5 * period / robot.dt).ceil();
-    let ticks = budget.ticks(settle + (period / robot.dt).ceil(), "the coaching update's cycle", "omega")?;
+    let ticks = budget.ticks(
+        settle + (period / robot.dt).ceil(),
+        "the coaching update's cycle",
+        "omega",
+    )?;
     let mut stepper = Stepper::new(
         p.clone(),
         Integrator::Abm4,
@@ -72,7 +76,11 @@ pub fn validate_swap(
             velocity[j] = stepper.velocity()[d];
         }
         if let Some(v) = check_limits(robot.limits, &position, &velocity) {
-            return Err(limit_rejection(robot, v, stepper.time() - settle * robot.dt));
+            return Err(limit_rejection(
+                robot,
+                v,
+                stepper.time() - settle * robot.dt,
+            ));
         }
     }
     Ok(Swap {

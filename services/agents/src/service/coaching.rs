@@ -105,11 +105,11 @@ impl Shared {
 
     fn check_stall(self: Arc<Self>) {
         let mut s = self.coaching.lock();
-        if s.session.is_some()
-            && !s.over
-            && s.last_update.is_some_and(|t| t.elapsed() > STALL)
-        {
-            warn!(session = s.session, "coaching stream stalled: execution ended");
+        if s.session.is_some() && !s.over && s.last_update.is_some_and(|t| t.elapsed() > STALL) {
+            warn!(
+                session = s.session,
+                "coaching stream stalled: execution ended"
+            );
             self.end_coaching(&mut s);
         }
     }
@@ -161,7 +161,10 @@ impl Shared {
                 .as_ref()
                 .is_some_and(|(id, _)| *id == update.session)
         };
-        if !running && s.started.is_some_and(|t| t.elapsed() > Duration::from_millis(200)) {
+        if !running
+            && s.started
+                .is_some_and(|t| t.elapsed() > Duration::from_millis(200))
+        {
             s.over = true;
             return;
         }
@@ -196,7 +199,9 @@ impl Shared {
         .await;
         let mut s = self.coaching.lock();
         match prepared {
-            Ok((policy, Ok(mut plan))) if s.session.as_deref() == Some(policy.request_id.as_str()) => {
+            Ok((policy, Ok(mut plan)))
+                if s.session.as_deref() == Some(policy.request_id.as_str()) =>
+            {
                 plan.duration = f64::INFINITY;
                 plan.outcome = crate::evaluate::Outcome::None;
                 let joints = plan.joints.clone();

@@ -48,17 +48,25 @@ impl Pending {
 /// Checks a record request: ids, a finite non-empty query within the limits.
 fn check(r: &v1::RecordRequest, limits: &dmplab_common::Limits) -> Result<(), v1::Error> {
     let invalid = |m: String, f: &str| wire::error(ErrorCode::InvalidArgument, m, f);
-    keys::check_id("request id", &r.request_id).map_err(|e| invalid(e.to_string(), "request_id"))?;
+    keys::check_id("request id", &r.request_id)
+        .map_err(|e| invalid(e.to_string(), "request_id"))?;
     keys::check_id("task", &r.task).map_err(|e| invalid(e.to_string(), "task"))?;
     if !r.id.is_empty() {
         keys::check_id("id", &r.id).map_err(|e| invalid(e.to_string(), "id"))?;
     }
     if r.query.is_empty() || r.query.iter().any(|v| !v.is_finite()) {
-        return Err(invalid("the query must be non-empty and finite".into(), "query"));
+        return Err(invalid(
+            "the query must be non-empty and finite".into(),
+            "query",
+        ));
     }
     if r.query.len() > limits.max_query_dim {
         return Err(invalid(
-            format!("{} query values exceed max_query_dim = {}", r.query.len(), limits.max_query_dim),
+            format!(
+                "{} query values exceed max_query_dim = {}",
+                r.query.len(),
+                limits.max_query_dim
+            ),
             "query",
         ));
     }
@@ -98,13 +106,18 @@ impl Shared {
             return;
         };
         if !matches!(plan.policy, dmp::Policy::Discrete(_)) {
-            warn!(request_id = plan.request_id, "only discrete executions are recorded");
+            warn!(
+                request_id = plan.request_id,
+                "only discrete executions are recorded"
+            );
             return;
         }
         let names = self.kinematics.joint_names();
         let dofs = plan.joints.iter().map(|&j| names[j].to_string()).collect();
         let ticks = (plan.duration / self.dt).ceil() as usize + 2;
-        self.send(Command::Record(Box::new(Recorder::new(&request, dofs, ticks))));
+        self.send(Command::Record(Box::new(Recorder::new(
+            &request, dofs, ticks,
+        ))));
     }
 
     /// Stores what an execution commanded, then publishes its report saying how.

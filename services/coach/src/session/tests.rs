@@ -56,9 +56,15 @@ fn a_two_harmonic_teacher_is_learnt_and_becomes_usable() {
         }
     }
     let within = within_from.expect("Omega settles within 1 %");
-    eprintln!("Omega within 1 % from t = {within:.2} s, usable at {usable_at:?}, residual {:.4}", c.residual());
+    eprintln!(
+        "Omega within 1 % from t = {within:.2} s, usable at {usable_at:?}, residual {:.4}",
+        c.residual()
+    );
     assert!(within < 10.0, "within 1 % only from {within} s");
-    assert!(usable_at.is_some_and(|t| t < 15.0), "usable at {usable_at:?}");
+    assert!(
+        usable_at.is_some_and(|t| t < 15.0),
+        "usable at {usable_at:?}"
+    );
     assert_eq!(c.lead_dof(), Some(0));
     assert_eq!(c.samples(), 3000);
     let status = c.status();
@@ -73,9 +79,10 @@ fn bad_teacher_samples_are_typed_faults() {
     let mut c = Coaching::new(Settings::DEFAULT, names(), 100_000);
     for j in 0..100 {
         let t = j as f64 * 0.01;
-        c.absorb(&sample(t, teacher(t, 0.5).to_vec(), j + 1)).unwrap();
+        c.absorb(&sample(t, teacher(t, 0.5).to_vec(), j + 1))
+            .unwrap();
     }
-    let kind = |r: Result<Absorbed, Fault>| r.unwrap_err().kind;
+    let kind = |r: Result<Absorbed, Box<Fault>>| r.unwrap_err().kind;
     assert_eq!(
         kind(c.absorb(&sample(1.0, vec![0.0, f64::NAN, 0.0], 0))),
         TeacherFaultKind::NonFinite
