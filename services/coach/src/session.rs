@@ -514,7 +514,7 @@ impl Coaching {
     }
 
     /// The current estimate (eq 2: w, Omega, g, phase of the newest absorbed sample), in the
-    /// teacher's units (see [`Coaching::start_learner`]).
+    /// teacher's units (the learner sees them centred and scaled, see `Coaching::start_learner`).
     pub fn dmp(&self) -> Option<PeriodicDmp> {
         let l = self.learner.as_ref()?;
         let u = l.learner.dmp().ok()?;
