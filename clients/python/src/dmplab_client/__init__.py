@@ -14,16 +14,21 @@ from .cartesian import CartesianDmp, CartesianRollout
 from .dmp import DiscreteDmp, PeriodicDmp, Rollout, from_policy
 from .enums import (
     BandwidthMethod,
+    CoachState,
     ErrorCode,
     ExecutionStatus,
     ExtrapolationPolicy,
     MovementKind,
     NoiseModel,
     RepeatedQueries,
+    TeacherFaultKind,
     Variant,
 )
 from .errors import DmplabError
 from .messages import (
+    CoachOptions,
+    CoachStart,
+    CoachStatus,
     Demonstration,
     DemonstrationBatch,
     ExecutionFeedback,
@@ -39,6 +44,7 @@ from .messages import (
     TaskConfig,
     TaskSnapshot,
     TaskSummary,
+    TeacherSample,
     Uncertainty,
 )
 from .session import DEFAULT_ENDPOINT, add_session_args, config, config_from_args
@@ -82,6 +88,12 @@ __all__ = [
     "NoiseModel",
     "RepeatedQueries",
     "Uncertainty",
+    "CoachOptions",
+    "CoachStart",
+    "CoachState",
+    "CoachStatus",
+    "TeacherFaultKind",
+    "TeacherSample",
     "keys",
     "wire",
     "add_session_args",

@@ -30,8 +30,10 @@ use std::time::{Duration, Instant};
 
 mod bounds;
 mod cartesian;
+mod swap;
 pub use bounds::{InvalidBounds, ValidationBounds};
 pub use cartesian::CartesianPath;
+pub use swap::validate_swap;
 
 /// A validated policy, ready for the servo thread.
 #[derive(Debug, Clone)]
