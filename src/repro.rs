@@ -10,7 +10,7 @@ use std::sync::Mutex;
 #[derive(Args)]
 pub struct ReproArgs {
     /// reaching | single-dmp | throwing | bandwidth | periodic | one-shot | defaults | calibration |
-    /// auto-bandwidth | all
+    /// auto-bandwidth | table1-border | all
     experiment: String,
     /// Print one JSON object on stdout instead of the tables.
     #[arg(long)]

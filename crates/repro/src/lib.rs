@@ -30,7 +30,7 @@ pub use error::{ReproError, Result};
 pub use eval::{Progress, Silent};
 pub use experiments::{
     auto_bandwidth, bandwidth, calibration, defaults, one_shot, periodic, reaching, single_dmp,
-    throwing,
+    table1_border, throwing,
 };
 pub use report::{Area, Cell, CellFilter, Method, Report};
 
@@ -94,11 +94,12 @@ pub enum Experiment {
     Defaults,
     Calibration,
     AutoBandwidth,
+    Table1Border,
 }
 
 impl Experiment {
     /// Every experiment, in the order of `dmplab repro all`.
-    pub const ALL: [Experiment; 9] = [
+    pub const ALL: [Experiment; 10] = [
         Experiment::Reaching,
         Experiment::SingleDmp,
         Experiment::Throwing,
@@ -108,6 +109,7 @@ impl Experiment {
         Experiment::Defaults,
         Experiment::Calibration,
         Experiment::AutoBandwidth,
+        Experiment::Table1Border,
     ];
 
     pub fn name(self) -> &'static str {
@@ -121,6 +123,7 @@ impl Experiment {
             Experiment::Defaults => "defaults",
             Experiment::Calibration => "calibration",
             Experiment::AutoBandwidth => "auto-bandwidth",
+            Experiment::Table1Border => "table1-border",
         }
     }
 
@@ -140,6 +143,7 @@ impl Experiment {
             Experiment::Defaults => defaults::run(settings, progress),
             Experiment::Calibration => calibration::run(settings, progress),
             Experiment::AutoBandwidth => auto_bandwidth::run(settings, progress),
+            Experiment::Table1Border => table1_border::run(settings, progress),
         }?;
         let mut report = outcome.report;
         if let Some(dir) = &settings.out_dir {

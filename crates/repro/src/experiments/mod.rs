@@ -11,6 +11,7 @@ pub mod one_shot;
 pub mod periodic;
 pub mod reaching;
 pub mod single_dmp;
+pub mod table1_border;
 pub mod throwing;
 
 use crate::figures::Figure;
