@@ -136,6 +136,7 @@ fn policy() -> v1::Policy {
                 log_noise_sd: -4.0,
                 weights: vec![0.2, -0.3],
                 output_mean: 0.5,
+                kernel: v1::Kernel::Matern52 as i32,
             }],
         }),
     }

@@ -46,7 +46,7 @@ pub use primitive::gains::Gains;
 pub use primitive::phase::{DiscretePhase, PeriodicPhase, wrap_angle};
 
 pub use regression::gpr::{
-    Gp, GpFitOptions, GpHyper, GpMean, GpMeanOutput, MultiGp, NoiseModel, Prediction,
+    Gp, GpFitOptions, GpHyper, GpMean, GpMeanOutput, Kernel, MultiGp, NoiseModel, Prediction,
     VarianceCalibration,
 };
 pub use regression::lwr::{

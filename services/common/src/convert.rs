@@ -553,9 +553,18 @@ pub fn goal_model(library: &TaskLibrary) -> v1::GoalModel {
                     log_noise_sd: h.log_noise_sd,
                     weights: o.weights().to_vec(),
                     output_mean: o.output_mean(),
+                    kernel: kernel_to_wire(o.kernel()) as i32,
                 }
             })
             .collect(),
+    }
+}
+
+/// The wire name of a covariance function.
+pub fn kernel_to_wire(kernel: dmp::Kernel) -> v1::Kernel {
+    match kernel {
+        dmp::Kernel::SquaredExponential => v1::Kernel::SquaredExponential,
+        dmp::Kernel::Matern52 => v1::Kernel::Matern52,
     }
 }
 
@@ -592,11 +601,24 @@ pub fn goal_model_from_wire(m: &v1::GoalModel) -> Result<GpMean, v1::Error> {
                 "goal_model.goals",
             ));
         }
+        let kernel = match v1::Kernel::try_from(o.kernel) {
+            Ok(v1::Kernel::Unspecified | v1::Kernel::SquaredExponential) => {
+                dmp::Kernel::SquaredExponential
+            }
+            Ok(v1::Kernel::Matern52) => dmp::Kernel::Matern52,
+            Err(_) => {
+                return Err(invalid(
+                    format!("goal output {i} has an unknown kernel {}", o.kernel),
+                    "goal_model.goals.kernel",
+                ));
+            }
+        };
         outputs.push(GpMeanOutput {
             weights: o.weights.clone(),
             log_length_scales: o.log_length_scales.clone(),
             log_signal_sd: o.log_signal_sd,
             output_mean: o.output_mean,
+            kernel,
         });
     }
     if m.training_queries.iter().any(|v| !v.is_finite()) {

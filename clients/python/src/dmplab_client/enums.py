@@ -50,6 +50,14 @@ class ExtrapolationPolicy(str, enum.Enum):
     ALLOW = "EXTRAPOLATION_POLICY_ALLOW"
 
 
+class Kernel(str, enum.Enum):
+    """A GPR output's covariance function: ``UNSPECIFIED`` is the squared exponential."""
+
+    UNSPECIFIED = "KERNEL_UNSPECIFIED"
+    SQUARED_EXPONENTIAL = "KERNEL_SQUARED_EXPONENTIAL"
+    MATERN_52 = "KERNEL_MATERN_52"
+
+
 class BandwidthMethod(str, enum.Enum):
     UNSPECIFIED = "BANDWIDTH_METHOD_UNSPECIFIED"
     FIXED = "BANDWIDTH_METHOD_FIXED"
@@ -91,6 +99,7 @@ ENUMS = {
         ExtrapolationPolicy,
         Variant,
         BandwidthMethod,
+        Kernel,
         ExecutionStatus,
         ErrorCode,
     )

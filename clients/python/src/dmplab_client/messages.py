@@ -37,6 +37,7 @@ from .enums import (  # noqa: F401
     ErrorCode,
     ExecutionStatus,
     ExtrapolationPolicy,
+    Kernel,
     MovementKind,
     NoiseModel,
     RepeatedQueries,
@@ -354,6 +355,7 @@ class GpOutput(Message):
     log_noise_sd: float = double(3)
     weights: List[float] = doubles(4)
     output_mean: float = double(5)
+    kernel: str = enum_field(6, Kernel)
 
 
 @dataclass
@@ -374,7 +376,15 @@ class GoalModel(Message):
         out = np.empty(len(self.goals))
         for d, o in enumerate(self.goals):
             inv_l2 = np.exp(-2.0 * np.asarray(o.log_length_scales, dtype=float))
-            k = np.exp(2.0 * o.log_signal_sd) * np.exp(-0.5 * diff2 @ inv_l2)
+            r2 = diff2 @ inv_l2
+            if o.kernel == Kernel.MATERN_52.value:
+                s = np.sqrt(5.0 * r2)
+                rho = (1.0 + s + s * s / 3.0) * np.exp(-s)
+            elif o.kernel in (Kernel.UNSPECIFIED.value, Kernel.SQUARED_EXPONENTIAL.value):
+                rho = np.exp(-0.5 * r2)
+            else:
+                raise ValueError(f"goal output {d} has an unknown kernel {o.kernel}")
+            k = np.exp(2.0 * o.log_signal_sd) * rho
             out[d] = o.output_mean + float(np.dot(np.asarray(o.weights, dtype=float), k))
         return out
 

@@ -72,7 +72,10 @@ pub struct WorstReach {
 pub fn strip(setup: &Reaching, settings: &Settings) -> Vec<[f64; 2]> {
     let inner = setup.inner();
     let (queries, _) = setup.evaluation_queries(settings);
-    queries.into_iter().filter(|q| !inner.contains(*q)).collect()
+    queries
+        .into_iter()
+        .filter(|q| !inner.contains(*q))
+        .collect()
 }
 
 fn library(setup: &Reaching, noise: NoiseModel) -> Result<TaskLibrary> {
@@ -143,7 +146,9 @@ fn sweep(
 pub fn worst_reach(setup: &Reaching, m: &StripMax) -> Result<WorstReach> {
     let library = library(setup, m.noise)?;
     let target = m.at;
-    let Policy::Discrete(dmp) = library.generalize(&target, &options(m.variant, m.c))?.policy
+    let Policy::Discrete(dmp) = library
+        .generalize(&target, &options(m.variant, m.c))?
+        .policy
     else {
         return Err(ReproError::Setup("reaching DMPs are discrete".into()));
     };
@@ -239,10 +244,15 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
                 .collect();
             for m in &rows {
                 cells.push(
-                    Cell::new("table1-border", "strip_joint_max_deg", Some(paper), m.max_deg)
-                        .variant(variant)
-                        .bandwidth(m.c)
-                        .criterion(noise_name(noise)),
+                    Cell::new(
+                        "table1-border",
+                        "strip_joint_max_deg",
+                        Some(paper),
+                        m.max_deg,
+                    )
+                    .variant(variant)
+                    .bandwidth(m.c)
+                    .criterion(noise_name(noise)),
                 );
             }
             let best = rows
@@ -303,9 +313,14 @@ pub fn run(settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
         defaults::VARIANT.name()
     ));
     cells.push(
-        Cell::new("table1-border", "defaults_strip_joint_max_deg", Some(paper), at_loo)
-            .variant(defaults::VARIANT)
-            .bandwidth(loo_c),
+        Cell::new(
+            "table1-border",
+            "defaults_strip_joint_max_deg",
+            Some(paper),
+            at_loo,
+        )
+        .variant(defaults::VARIANT)
+        .bandwidth(loo_c),
     );
     let report = Report {
         experiment: "table1-border".into(),

@@ -10,6 +10,69 @@ use crate::error::{Error, Result, check_finite, check_len};
 const JITTER_START: f64 = 1e-10;
 const JITTER_TRIES: usize = 6;
 
+/// The covariance function's shape: how fast the correlation of two outputs falls with the
+/// scaled distance `r = sqrt(sum_i (q_i - q'_i)^2 / l_i^2)` of their queries.
+///
+/// # Why two
+/// Eq (37) is the squared exponential: infinitely differentiable sample functions. Fitted by
+/// ML-II to a few noise-free values of a merely smooth function (joint goals from inverse
+/// kinematics of a 5 x 5 teaching grid), it extrapolates the data's smoothness between the
+/// examples and reports bands the actual error leaves at a third of the in-between queries
+/// (`dmplab repro calibration`), and its covariance matrices are so ill conditioned that
+/// noise-free interpolation needs jitter. The Matern 5/2 covariance (Rasmussen & Williams
+/// eq 4.17) has twice-differentiable sample functions, a common prior for deterministic
+/// computer outputs; its bands hold on every noise-free seeded library. It is a rule rather
+/// than a per-output choice because neither the evidence nor leave-one-out picks the
+/// calibrated kernel on every library. With fitted noise the two are not interchangeable: a
+/// rougher kernel can explain scatter as roughness instead of noise, and on 25 noisy examples
+/// ML-II then fits a noise far below the real one (docs/reproduction.md, calibration). Hence
+/// [`GpFitOptions::kernel`](crate::GpFitOptions::kernel): by default Matern 5/2 for exact
+/// outputs, the paper's squared exponential for fitted noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Kernel {
+    /// Eq (37): `sigma_f^2 exp(-r^2 / 2)`.
+    #[default]
+    SquaredExponential,
+    /// `sigma_f^2 (1 + sqrt5 r + 5 r^2 / 3) exp(-sqrt5 r)` (Rasmussen & Williams eq 4.17).
+    Matern52,
+}
+
+impl Kernel {
+    /// `k / sigma_f^2` at the squared scaled distance `r2 = r^2`.
+    #[inline]
+    pub(super) fn correlation(self, r2: f64) -> f64 {
+        match self {
+            Kernel::SquaredExponential => (-0.5 * r2).exp(),
+            Kernel::Matern52 => {
+                let s = (5.0 * r2).sqrt();
+                (1.0 + s + s * s / 3.0) * (-s).exp()
+            }
+        }
+    }
+
+    /// `(dk / d ln l_i) / (sigma_f^2 (q_i - q'_i)^2 / l_i^2)` at `r2`: the factor the gradient
+    /// of the marginal likelihood needs per pair. Squared exponential: the correlation itself;
+    /// Matern 5/2: `5/3 (1 + sqrt5 r) exp(-sqrt5 r)`.
+    #[inline]
+    pub(super) fn length_derivative(self, r2: f64) -> f64 {
+        match self {
+            Kernel::SquaredExponential => (-0.5 * r2).exp(),
+            Kernel::Matern52 => {
+                let s = (5.0 * r2).sqrt();
+                5.0 / 3.0 * (1.0 + s) * (-s).exp()
+            }
+        }
+    }
+
+    /// The name used in reports and on the wire's documentation.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::SquaredExponential => "squared-exponential",
+            Kernel::Matern52 => "matern-5/2",
+        }
+    }
+}
+
 /// Hyperparameters of the covariance function, as natural logarithms.
 ///
 /// Logs keep every parameter positive whatever the optimizer does, and make the search scale-free.
@@ -44,16 +107,23 @@ impl GpHyper {
     /// slices are compared on that prefix).
     #[must_use]
     pub fn kernel(&self, a: &[f64], b: &[f64]) -> f64 {
+        self.covariance(Kernel::SquaredExponential, a, b)
+    }
+
+    /// `k(q, q')` of the covariance function `kernel` with these hyperparameters (for
+    /// [`Kernel::SquaredExponential`], [`GpHyper::kernel`]). Does not validate either.
+    #[must_use]
+    pub fn covariance(&self, kernel: Kernel, a: &[f64], b: &[f64]) -> f64 {
         let inv_l2: Vec<f64> = self
             .log_length_scales
             .iter()
             .map(|l| (-2.0 * l).exp())
             .collect();
-        (2.0 * self.log_signal_sd).exp() * (-0.5 * scaled_sq_dist(a, b, &inv_l2)).exp()
+        (2.0 * self.log_signal_sd).exp() * kernel.correlation(scaled_sq_dist(a, b, &inv_l2))
     }
 
     /// Checks the hyperparameters and turns them into the quantities the kernel uses.
-    pub(super) fn params(&self, dim: usize) -> Result<KernelParams> {
+    pub(super) fn params(&self, dim: usize, kernel: Kernel) -> Result<KernelParams> {
         check_len("log_length_scales", dim, self.log_length_scales.len())?;
         check_finite("log_signal_sd", &[self.log_signal_sd])?;
         check_finite("log_length_scales", &self.log_length_scales)?;
@@ -88,6 +158,7 @@ impl GpHyper {
             inv_l2.push(w);
         }
         Ok(KernelParams {
+            kernel,
             signal_var,
             inv_l2,
             noise_var,
@@ -98,6 +169,7 @@ impl GpHyper {
 /// The kernel in the form it is evaluated: `sigma_f^2`, `1 / l_i^2`, `sigma_n^2`.
 #[derive(Debug, Clone)]
 pub(super) struct KernelParams {
+    pub(super) kernel: Kernel,
     pub(super) signal_var: f64,
     pub(super) inv_l2: Vec<f64>,
     pub(super) noise_var: f64,
@@ -116,18 +188,21 @@ pub(super) fn scaled_sq_dist(a: &[f64], b: &[f64], inv_l2: &[f64]) -> f64 {
         .sum()
 }
 
-/// The mean of eq (17) at `q`, unchecked: `sigma_f^2 sum_k exp(-1/2 sum_i (q_i - q_k,i)^2 /
-/// l_i^2) z_k + mean(y)`, with `sigma_f^2` factored out of the sum.
+/// The mean of eq (17) at `q`, unchecked: `sigma_f^2 sum_k rho(q, q_k) z_k + mean(y)` with the
+/// kernel's correlation `rho` (eq 37: `exp(-1/2 sum_i (q_i - q_k,i)^2 / l_i^2)`), `sigma_f^2`
+/// factored out of the sum.
 ///
 /// The one implementation of eq (17): [`Gp::predict_mean`](crate::Gp::predict_mean) and the
 /// remote evaluator [`GpMean`](crate::GpMean) both call it, so they agree bit for bit. `q` has
 /// `dim` coordinates, `queries` holds `z.len()` rows of `dim`.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn posterior_mean(
     q: &[f64],
     queries: &[f64],
     dim: usize,
     z: &[f64],
+    kernel: Kernel,
     signal_var: f64,
     inv_l2: &[f64],
     mean: f64,
@@ -135,7 +210,7 @@ pub(super) fn posterior_mean(
     let s: f64 = queries
         .chunks_exact(dim)
         .zip(z)
-        .map(|(qk, zk)| (-0.5 * scaled_sq_dist(q, qk, inv_l2)).exp() * zk)
+        .map(|(qk, zk)| kernel.correlation(scaled_sq_dist(q, qk, inv_l2)) * zk)
         .sum();
     signal_var * s + mean
 }
@@ -150,7 +225,7 @@ pub(super) fn covariance(flat: &[f64], dim: usize, p: &KernelParams) -> Mat<f64>
         col[c] = p.signal_var + p.noise_var;
         for (r, slot) in col.iter_mut().enumerate().skip(c + 1) {
             let qr = &flat[r * dim..(r + 1) * dim];
-            *slot = p.signal_var * (-0.5 * scaled_sq_dist(qr, qc, &p.inv_l2)).exp();
+            *slot = p.signal_var * p.kernel.correlation(scaled_sq_dist(qr, qc, &p.inv_l2));
         }
     }
     k

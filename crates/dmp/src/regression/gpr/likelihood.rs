@@ -6,7 +6,7 @@ use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::{Mat, Side};
 
 use super::data::{Outputs, QueryData};
-use super::kernel::{GpHyper, KernelParams, covariance};
+use super::kernel::{GpHyper, Kernel, KernelParams, covariance};
 use crate::error::{Error, Result};
 use crate::regression::optimize::{Objective, minimize_in_box};
 
@@ -104,6 +104,10 @@ pub struct GpFitOptions {
     pub allow_repeated_queries: bool,
     /// Scaling of the predictive variances after the fit ([`VarianceCalibration`]).
     pub variance_calibration: VarianceCalibration,
+    /// The covariance function; `None` (the default) follows the noise model: Matern 5/2 for
+    /// [`NoiseModel::Exact`], the squared exponential of eq (37) for [`NoiseModel::Fitted`]
+    /// ([`Kernel`] says why).
+    pub kernel: Option<Kernel>,
 }
 
 impl Default for GpFitOptions {
@@ -116,11 +120,21 @@ impl Default for GpFitOptions {
             noise: NoiseModel::Fitted,
             allow_repeated_queries: false,
             variance_calibration: VarianceCalibration::Off,
+            kernel: None,
         }
     }
 }
 
 impl GpFitOptions {
+    /// The covariance function a fit with these options uses ([`GpFitOptions::kernel`]).
+    #[must_use]
+    pub fn kernel_in_force(&self) -> Kernel {
+        self.kernel.unwrap_or(match self.noise {
+            NoiseModel::Exact => Kernel::Matern52,
+            NoiseModel::Fitted => Kernel::SquaredExponential,
+        })
+    }
+
     pub(super) fn validate(&self) -> Result<()> {
         if self.restarts == 0 {
             return Err(Error::InvalidParameter {
@@ -156,6 +170,7 @@ pub(super) struct NegLogMarginal<'a> {
     pub(super) flat: &'a [f64],
     pub(super) dim: usize,
     pub(super) y: &'a [f64],
+    pub(super) kernel: Kernel,
 }
 
 /// What the value computation leaves for the gradient: the factor, `alpha = K_y^{-1} y` and
@@ -170,6 +185,7 @@ pub(super) struct NlmlState {
 impl NegLogMarginal<'_> {
     fn params(&self, theta: &[f64]) -> KernelParams {
         KernelParams {
+            kernel: self.kernel,
             signal_var: (2.0 * theta[0]).exp(),
             inv_l2: theta[1..=self.dim]
                 .iter()
@@ -212,6 +228,8 @@ impl Objective for NegLogMarginal<'_> {
     /// (Rasmussen & Williams eq 5.9) with, for the log-parameters,
     /// `dK_y/d ln sigma_f = 2 K_f`, `dK_y/d ln l_i = K_f .* (q_i - q'_i)^2 / l_i^2`,
     /// `dK_y/d ln sigma_n = 2 sigma_n^2 I`. The symmetric trace is summed over the lower triangle.
+    /// For Matern 5/2, `dK_y/d ln l_i = sigma_f^2 5/3 (1 + sqrt5 r) exp(-sqrt5 r) (q_i - q'_i)^2 /
+    /// l_i^2` ([`Kernel`]'s length derivative in place of the correlation).
     fn gradient(&mut self, _theta: &[f64], s: &NlmlState, g: &mut [f64]) {
         let n = self.y.len();
         let dim = self.dim;
@@ -231,13 +249,20 @@ impl Objective for NegLogMarginal<'_> {
             for r in c + 1..n {
                 let qr = &self.flat[r * dim..(r + 1) * dim];
                 // Off-diagonal pairs appear twice in the trace.
-                let wk = 2.0 * (a[r] * a[c] - icol[r]) * kcol[r];
-                d_sf += wk;
+                let pair = 2.0 * (a[r] * a[c] - icol[r]);
+                d_sf += pair * kcol[r];
                 for ((d, x), y) in diffs.iter_mut().zip(qr).zip(qc) {
                     *d = (x - y) * (x - y);
                 }
+                let length = match s.params.kernel {
+                    Kernel::SquaredExponential => kcol[r],
+                    kernel => {
+                        let r2: f64 = diffs.iter().zip(&s.params.inv_l2).map(|(d, w)| d * w).sum();
+                        s.params.signal_var * kernel.length_derivative(r2)
+                    }
+                };
                 for ((acc, d), w) in d_l.iter_mut().zip(&diffs).zip(&s.params.inv_l2) {
-                    *acc += 0.5 * wk * d * w;
+                    *acc += 0.5 * pair * length * d * w;
                 }
             }
         }
@@ -255,6 +280,7 @@ pub(super) fn optimize_hyper(
     data: &QueryData,
     out: &Outputs,
     opts: &GpFitOptions,
+    kernel: Kernel,
 ) -> Result<GpHyper> {
     let dim = data.dim;
     let m = data.len();
@@ -317,6 +343,7 @@ pub(super) fn optimize_hyper(
         flat: &sub_q,
         dim,
         y: &sub_y,
+        kernel,
     };
     let mut best: Option<(Vec<f64>, f64)> = None;
     for r in 0..opts.restarts {

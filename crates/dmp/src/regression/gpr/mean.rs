@@ -1,7 +1,7 @@
 //! The mean of eq (17) evaluated where the GP was not fitted: on a robot, from the numbers a
 //! fit exports (Section III-C moves the goal online as vision tracks the object).
 
-use super::kernel::posterior_mean;
+use super::kernel::{Kernel, posterior_mean};
 use crate::error::{Error, Result, check_finite, check_len};
 
 /// What one output of a fitted [`Gp`](crate::Gp) exports for evaluating its mean: the weights
@@ -18,6 +18,8 @@ pub struct GpMeanOutput {
     pub log_signal_sd: f64,
     /// Mean of the training outputs, added back to every prediction.
     pub output_mean: f64,
+    /// The covariance function ([`Gp::kernel`](crate::Gp::kernel)).
+    pub kernel: Kernel,
 }
 
 /// The predictive means (eq 17) of several outputs that share their training queries, built
@@ -39,6 +41,7 @@ pub struct GpMean {
 /// [`GpHyper`](crate::GpHyper) computes them for a fit.
 #[derive(Debug, Clone, PartialEq)]
 struct Output {
+    kernel: Kernel,
     signal_var: f64,
     inv_l2: Vec<f64>,
     weights: Vec<f64>,
@@ -82,6 +85,7 @@ impl GpMean {
                 check_finite("log_signal_sd", &[o.log_signal_sd])?;
                 check_finite("output_mean", &[o.output_mean])?;
                 Ok(Output {
+                    kernel: o.kernel,
                     signal_var: (2.0 * o.log_signal_sd).exp(),
                     inv_l2: o
                         .log_length_scales
@@ -134,6 +138,7 @@ impl GpMean {
                 &self.queries,
                 self.dim,
                 &o.weights,
+                o.kernel,
                 o.signal_var,
                 &o.inv_l2,
                 o.mean,

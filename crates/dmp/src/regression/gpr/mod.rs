@@ -54,7 +54,7 @@ mod model;
 #[cfg(test)]
 mod tests;
 
-pub use kernel::GpHyper;
+pub use kernel::{GpHyper, Kernel};
 pub use likelihood::{GpFitOptions, NoiseModel, VarianceCalibration};
 pub use mean::{GpMean, GpMeanOutput};
 pub use model::{Gp, MultiGp, Prediction};

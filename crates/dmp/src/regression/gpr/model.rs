@@ -7,7 +7,7 @@ use faer::linalg::solvers::Solve;
 
 use super::data::{Outputs, QueryData};
 use super::kernel::{
-    GpHyper, KernelParams, covariance, factor_with_jitter, posterior_mean, scaled_sq_dist,
+    GpHyper, Kernel, KernelParams, covariance, factor_with_jitter, posterior_mean, scaled_sq_dist,
 };
 use super::likelihood::{GpFitOptions, LN_2PI, VarianceCalibration, optimize_hyper};
 use crate::error::{Error, Result, check_finite, check_len};
@@ -94,13 +94,29 @@ impl Gp {
     pub fn with_hyper<Q: AsRef<[f64]>>(queries: &[Q], y: &[f64], hyper: GpHyper) -> Result<Gp> {
         let data = QueryData::new(queries, false)?;
         let out = Outputs::new(y, data.len())?;
-        Self::build(&data, &out, hyper)
+        Self::build(&data, &out, hyper, Kernel::SquaredExponential)
+    }
+
+    /// As [`Gp::with_hyper`] with the covariance function `kernel`.
+    ///
+    /// # Errors
+    /// As [`Gp::with_hyper`].
+    pub fn with_hyper_and_kernel<Q: AsRef<[f64]>>(
+        queries: &[Q],
+        y: &[f64],
+        hyper: GpHyper,
+        kernel: Kernel,
+    ) -> Result<Gp> {
+        let data = QueryData::new(queries, false)?;
+        let out = Outputs::new(y, data.len())?;
+        Self::build(&data, &out, hyper, kernel)
     }
 
     fn fit_validated(data: &QueryData, y: &[f64], opts: &GpFitOptions) -> Result<Gp> {
         let out = Outputs::new(y, data.len())?;
-        let hyper = optimize_hyper(data, &out, opts)?;
-        let mut gp = Self::build(data, &out, hyper)?;
+        let kernel = opts.kernel_in_force();
+        let hyper = optimize_hyper(data, &out, opts, kernel)?;
+        let mut gp = Self::build(data, &out, hyper, kernel)?;
         if opts.variance_calibration == VarianceCalibration::LeaveOneOut {
             gp.variance_scale = gp.leave_one_out_mean_square_z();
         }
@@ -133,8 +149,8 @@ impl Gp {
     }
 
     /// Factors `K(Q, Q) + sigma_n^2 I` (with jitter if needed) and precomputes `z` of eq (16).
-    fn build(data: &QueryData, out: &Outputs, hyper: GpHyper) -> Result<Gp> {
-        let params = hyper.params(data.dim)?;
+    fn build(data: &QueryData, out: &Outputs, hyper: GpHyper, kernel: Kernel) -> Result<Gp> {
+        let params = hyper.params(data.dim, kernel)?;
         let n = data.len();
         let k = covariance(&data.flat, data.dim, &params);
         let (llt, jitter) = factor_with_jitter(k, params.signal_var)?;
@@ -187,6 +203,7 @@ impl Gp {
             &self.queries,
             self.dim,
             &self.z,
+            p.kernel,
             p.signal_var,
             &p.inv_l2,
             self.mean,
@@ -224,7 +241,7 @@ impl Gp {
             .zip(self.queries.chunks_exact(self.dim))
             .zip(&self.z)
         {
-            let e = (-0.5 * scaled_sq_dist(q, qk, &p.inv_l2)).exp();
+            let e = p.kernel.correlation(scaled_sq_dist(q, qk, &p.inv_l2));
             s += e * zk;
             *slot = p.signal_var * e;
         }
@@ -250,6 +267,13 @@ impl Gp {
             means.push(yi - zi / kinv_ii);
         }
         Ok(means)
+    }
+
+    /// The covariance function ([`GpFitOptions::kernel`]; squared exponential for
+    /// [`Gp::with_hyper`]).
+    #[must_use]
+    pub fn kernel(&self) -> Kernel {
+        self.params.kernel
     }
 
     /// Hyperparameters in original units (fitted by ML-II or given to [`Gp::with_hyper`]).
@@ -374,7 +398,14 @@ impl MultiGp {
         let outputs = outputs
             .iter()
             .zip(hypers)
-            .map(|(y, h)| Gp::build(&data, &Outputs::new(y.as_ref(), data.len())?, h))
+            .map(|(y, h)| {
+                Gp::build(
+                    &data,
+                    &Outputs::new(y.as_ref(), data.len())?,
+                    h,
+                    Kernel::SquaredExponential,
+                )
+            })
             .collect::<Result<Vec<_>>>()?;
         Ok(MultiGp { outputs })
     }

@@ -43,8 +43,16 @@ fn random_data(m: usize, seed: u64) -> (Vec<Vec<f64>>, Vec<f64>) {
     (q, y)
 }
 
+/// The analytic gradient of the negative log marginal likelihood agrees with central
+/// differences, for both covariance functions.
 #[test]
 fn analytic_gradient_matches_central_differences() {
+    for kernel in [Kernel::SquaredExponential, Kernel::Matern52] {
+        gradient_matches_central_differences(kernel);
+    }
+}
+
+fn gradient_matches_central_differences(kernel: Kernel) {
     let (q, y) = random_data(30, 7);
     let data = QueryData::new(&q, false).unwrap();
     let out = Outputs::new(&y, q.len()).unwrap();
@@ -53,6 +61,7 @@ fn analytic_gradient_matches_central_differences() {
         flat: &data.flat,
         dim: 2,
         y: &scaled,
+        kernel,
     };
     let points = [
         [0.0, 0.0, -0.5, -2.0],
@@ -73,7 +82,7 @@ fn analytic_gradient_matches_central_differences() {
             let rel = (g[j] - fd).abs() / fd.abs().max(1.0);
             assert!(
                 rel < 1e-5,
-                "theta {theta:?} component {j}: analytic {} vs fd {fd}",
+                "{kernel:?} theta {theta:?} component {j}: analytic {} vs fd {fd}",
                 g[j]
             );
         }
@@ -173,12 +182,15 @@ fn variance_equals_a_triangular_solve_with_the_factor() {
     for p in [[0.3, 0.4], [1.9, 0.9], [q[7][0], q[7][1]], [5.0, 5.0]] {
         let all = m.predict(&p).unwrap();
         for (gp, pr) in m.outputs().iter().zip(&all) {
-            let params = gp.hyper().params(2).unwrap();
+            let params = gp.hyper().params(2, gp.kernel()).unwrap();
             let k = covariance(&data.flat, 2, &params);
             let (llt, jitter) = factor_with_jitter(k, params.signal_var).unwrap();
             assert_eq!(jitter, gp.jitter());
             let mut v = Mat::from_fn(q.len(), 1, |i, _| {
-                params.signal_var * (-0.5 * scaled_sq_dist(&p, &q[i], &params.inv_l2)).exp()
+                params.signal_var
+                    * params
+                        .kernel
+                        .correlation(scaled_sq_dist(&p, &q[i], &params.inv_l2))
             });
             llt.L().solve_lower_triangular_in_place(v.as_mut());
             let vtv: f64 = v.col_as_slice(0).iter().map(|x| x * x).sum();
@@ -412,18 +424,34 @@ fn exported(gp: &Gp) -> GpMeanOutput {
         log_length_scales: gp.hyper().log_length_scales.clone(),
         log_signal_sd: gp.hyper().log_signal_sd,
         output_mean: gp.output_mean(),
+        kernel: gp.kernel(),
     }
 }
 
 /// A remote evaluator built from the exported numbers computes eq (17) with the same code as
 /// the fit, so it returns the same bits as `Gp::predict_mean`, including for outputs of very
-/// different scales and far from the data.
+/// different scales and far from the data, with either covariance function.
 #[test]
 fn gp_mean_from_exported_numbers_equals_predict_mean_bit_for_bit() {
+    for noise in [NoiseModel::Fitted, NoiseModel::Exact] {
+        let opts = GpFitOptions {
+            noise,
+            ..GpFitOptions::default()
+        };
+        exported_mean_is_bit_for_bit(&opts);
+    }
+}
+
+fn exported_mean_is_bit_for_bit(opts: &GpFitOptions) {
     let (q, y0) = random_data(40, 13);
     let y1: Vec<f64> = q.iter().map(|p| 3.0 * p[0] - p[1]).collect();
     let y2: Vec<f64> = q.iter().map(|p| 1e3 * (p[0] * p[1]).cos()).collect();
-    let m = MultiGp::fit(&q, &[&y0[..], &y1[..], &y2[..]], &GpFitOptions::default()).unwrap();
+    let m = MultiGp::fit(&q, &[&y0[..], &y1[..], &y2[..]], opts).unwrap();
+    assert!(
+        m.outputs()
+            .iter()
+            .all(|gp| gp.kernel() == opts.kernel_in_force())
+    );
     let remote = GpMean::new(
         2,
         m.outputs()[0].queries().to_vec(),
@@ -451,6 +479,7 @@ fn gp_mean_rejects_bad_shapes_and_non_finite_values_with_typed_errors() {
         log_length_scales: vec![0.0, 0.0],
         log_signal_sd: 0.0,
         output_mean: 1.0,
+        kernel: Kernel::SquaredExponential,
     };
     let queries = vec![0.0, 0.0, 1.0, 1.0];
     let build = |dim: usize, queries: Vec<f64>, o: GpMeanOutput| GpMean::new(dim, queries, vec![o]);
