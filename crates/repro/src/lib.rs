@@ -30,7 +30,7 @@ pub use error::{ReproError, Result};
 pub use eval::{Progress, Silent};
 pub use experiments::{
     auto_bandwidth, bandwidth, calibration, cartesian, defaults, one_shot, periodic, reaching,
-    single_dmp, throwing,
+    single_dmp, table1_border, throwing,
 };
 pub use report::{Area, Cell, CellFilter, Method, Report};
 
@@ -95,6 +95,7 @@ pub enum Experiment {
     Calibration,
     AutoBandwidth,
     Cartesian,
+    Table1Border,
 }
 
 impl Experiment {
@@ -110,6 +111,7 @@ impl Experiment {
         Experiment::Calibration,
         Experiment::AutoBandwidth,
         Experiment::Cartesian,
+        Experiment::Table1Border,
     ];
 
     pub fn name(self) -> &'static str {
@@ -124,6 +126,7 @@ impl Experiment {
             Experiment::Calibration => "calibration",
             Experiment::AutoBandwidth => "auto-bandwidth",
             Experiment::Cartesian => "cartesian",
+            Experiment::Table1Border => "table1-border",
         }
     }
 
@@ -144,6 +147,7 @@ impl Experiment {
             Experiment::Calibration => calibration::run(settings, progress),
             Experiment::AutoBandwidth => auto_bandwidth::run(settings, progress),
             Experiment::Cartesian => cartesian::run(settings, progress),
+            Experiment::Table1Border => table1_border::run(settings, progress),
         }?;
         let mut report = outcome.report;
         if let Some(dir) = &settings.out_dir {
