@@ -11,7 +11,7 @@
 //! wall time.
 
 use dmp::{Integrator, PeriodicDmp, Policy, Primitive, StartState, rollout};
-use dmplab_agents::backend::{Backend, JointState, LimitViolation, SimRobot};
+use dmplab_agents::backend::{Backend, JointState, LimitViolation, SimRobot, StateError};
 use dmplab_agents::{AgentConfig, RobotKind};
 use dmplab_client::Client;
 use dmplab_client::reports::ReportCollector;
@@ -527,7 +527,7 @@ impl Backend for Recording {
     fn servo_period(&self) -> Duration {
         self.robot.servo_period()
     }
-    fn read(&mut self, state: &mut JointState) {
+    fn read(&mut self, state: &mut JointState) -> Result<(), StateError> {
         self.robot.read(state)
     }
     fn command(&mut self, position: &[f64], velocity: &[f64]) -> Result<(), LimitViolation> {

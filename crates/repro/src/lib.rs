@@ -100,7 +100,7 @@ pub enum Experiment {
 
 impl Experiment {
     /// Every experiment, in the order of `dmplab repro all`.
-    pub const ALL: [Experiment; 10] = [
+    pub const ALL: [Experiment; 11] = [
         Experiment::Reaching,
         Experiment::SingleDmp,
         Experiment::Throwing,
