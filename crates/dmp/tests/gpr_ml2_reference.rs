@@ -14,7 +14,7 @@
 //! (l1 = l2 = 0.6 m) at the 45 targets of the reaching grid (0.1 m over (0.2, -0.5)-(0.6, 0.3) m)
 //! and at 45 scattered targets over the same area (a 64-bit LCG, seed 7).
 
-use dmp::{Gp, GpFitOptions, NoiseModel};
+use dmp::{Gp, GpFitOptions, Kernel, NoiseModel};
 
 const L: f64 = 0.6;
 
@@ -53,9 +53,13 @@ fn outputs(targets: &[Vec<f64>], joint: usize) -> Vec<f64> {
     targets.iter().map(|t| ik(t[0], t[1])[joint]).collect()
 }
 
+/// The reference (`gpr_ml2_reference.py`) fits the squared exponential of eq (37), so the
+/// kernel is pinned to it: left unset, exact outputs now get Matern 5/2 (the calibration
+/// default, docs/reproduction.md), whose optimum is a different number.
 fn options(noise: NoiseModel) -> GpFitOptions {
     GpFitOptions {
         noise,
+        kernel: Some(Kernel::SquaredExponential),
         ..GpFitOptions::default()
     }
 }
