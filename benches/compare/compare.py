@@ -39,9 +39,27 @@ REPS = {
     "dmplab_fit": (300, 50),
     "dmplab_rollout": (300, 50),
     "dmplab_generalize": (3000, 300),
+    "mpc_fit": (10, 3),
+    "mpc_rollout": (3, 1),
+    "dmplab_cartesian": (300, 50),
 }
 
-TARGETS = {"fit": 40.0, "rollout": 90.0, "generalize": 500.0}
+TARGETS = {
+    "fit": 40.0,
+    "rollout": 90.0,
+    "generalize": 500.0,
+    "cartesian fit": 40.0,
+    "cartesian rollout": 90.0,
+}
+# The rows the targets are read from: (target, peer key, dmplab key).
+TARGET_ROWS = [
+    ("fit", "mp_fit", "dmplab_fit"),
+    ("rollout", "mp_rollout_rk4", "dmplab_rollout_abm4"),
+    ("generalize", "numpy_naive", "dmplab_generalize"),
+    ("cartesian fit", "mpc_fit", "dmplab_cartesian_fit"),
+    ("cartesian rollout", "mpc_rollout", "dmplab_cartesian_rollout_abm4"),
+]
+WORKLOADS = ("fit", "rollout", "generalize", "cartesian")
 
 
 def cpu_times():
@@ -94,7 +112,18 @@ def fmt_time(s):
 
 
 def fmt_err(e):
-    return f"{e['mean_rad']:.2g} / {e['max_rad']:.2g}"
+    if "position_mean_mm" in e:
+        return (
+            f"{e['position_mean_mm']:.2g} / {e['position_max_mm']:.2g} mm, "
+            f"{e['angle_mean_deg']:.2g} / {e['angle_max_deg']:.2g} deg"
+        )
+    return f"{e['mean_rad']:.2g} / {e['max_rad']:.2g} rad"
+
+
+def as_accurate(derr, perr):
+    """dmplab's mean and max errors are each at most the peer's (every quantity measured)."""
+    keys = [k for k in derr if k.endswith(("_rad", "_mm", "_deg"))]
+    return all(derr[k] <= perr[k] for k in keys)
 
 
 def machine():
@@ -151,7 +180,16 @@ def main():
     ap.add_argument("--results", default=os.path.join(CACHE, "results.json"))
     ap.add_argument("--idle-threshold", type=float, default=0.85)
     ap.add_argument("--idle-wait", type=float, default=60.0, help="max seconds to wait per round")
+    ap.add_argument(
+        "--workloads",
+        default=",".join(WORKLOADS),
+        help=f"comma-separated subset of {','.join(WORKLOADS)} (default: all)",
+    )
     args = ap.parse_args()
+    wl = [w.strip() for w in args.workloads.split(",") if w.strip()]
+    unknown = [w for w in wl if w not in WORKLOADS]
+    if unknown or not wl:
+        sys.exit(f"--workloads: unknown {unknown}, choose from {','.join(WORKLOADS)}")
     q = 1 if args.quick else 0
     rounds = args.rounds or (2 if args.quick else 9)
     if rounds < 1:
@@ -161,20 +199,31 @@ def main():
 
     started = datetime.now(timezone.utc)
     print(
-        f"peer comparison, {started:%Y-%m-%d %H:%M} UTC, {rounds} rounds{' (quick)' if args.quick else ''}"
+        f"peer comparison, {started:%Y-%m-%d %H:%M} UTC, {rounds} rounds{' (quick)' if args.quick else ''}, "
+        f"workloads {','.join(wl)}"
     )
 
     # Setup, untimed: the library for NumPy, the peers' DMPs, errors, agreement.
-    export = os.path.join(CACHE, "library.json")
-    dmplab(args.bin, "generalize", 20, ["--export", export])
-    mp = peers.MovementPrimitives()
-    pyd = peers.Pydmps()
-    lwr = peers.NumpyLwr(export)
-    agreement = lwr.agreement()
-    worst = max(agreement["naive_vs_dmplab_max_rel"], agreement["precomputed_vs_dmplab_max_rel"])
-    if not (agreement["kernel_support_same"] and worst < 1e-8):
-        sys.exit(f"NumPy eq (12) disagrees with dmplab: {json.dumps(agreement)}")
-    peer_err = peers.peer_errors()
+    agreement, worst, peer_err, cart_err = None, None, {}, {}
+    if "generalize" in wl:
+        export = os.path.join(CACHE, "library.json")
+        dmplab(args.bin, "generalize", 20, ["--export", export])
+        lwr = peers.NumpyLwr(export)
+        agreement = lwr.agreement()
+        worst = max(
+            agreement["naive_vs_dmplab_max_rel"], agreement["precomputed_vs_dmplab_max_rel"]
+        )
+        if not (agreement["kernel_support_same"] and worst < 1e-8):
+            sys.exit(f"NumPy eq (12) disagrees with dmplab: {json.dumps(agreement)}")
+    if "fit" in wl or "rollout" in wl:
+        mp = peers.MovementPrimitives()
+        pyd = peers.Pydmps()
+        peer_err = peers.peer_errors()
+    if "cartesian" in wl:
+        pose_export = os.path.join(CACHE, "pose_demo.json")
+        dmplab_cart_json = dmplab(args.bin, "cartesian", 20, ["--export", pose_export])
+        mpc = peers.MovementPrimitivesCartesian(pose_export)
+        cart_err = peers.cartesian_errors(pose_export)
     blas = peers.blas_info()  # after every import, so all loaded BLAS pools are listed
 
     per_round = []
@@ -183,150 +232,202 @@ def main():
             load = fh.read().split()[:3]
         idle = wait_idle(args.idle_threshold, args.idle_wait)
         m = {"round": r + 1, "loadavg": load, **idle}
-        # fit: peers, then dmplab
-        m["mp_fit"] = med(peers.time_calls(mp.fit, reps["mp_fit"]))
-        m["pydmps_fit"] = med(peers.time_calls(pyd.fit, reps["pydmps_fit"]))
-        d = dmplab(args.bin, "fit", reps["dmplab_fit"])
-        m["dmplab_fit"] = d["analytic"]["median_s"]
-        m["dmplab_fit_positions"] = d["positions_only"]["median_s"]
-        dmplab_fit_json = d
-        # rollout: peers, then dmplab
-        m["mp_rollout_rk4"] = med(
-            peers.time_calls(lambda: mp.rollout("rk4-cython"), reps["mp_rollout_rk4"])
-        )
-        m["mp_rollout_euler"] = med(
-            peers.time_calls(lambda: mp.rollout("euler-cython"), reps["mp_rollout_euler"])
-        )
-        m["pydmps_rollout"] = med(peers.time_calls(pyd.rollout, reps["pydmps_rollout"]))
-        d = dmplab(args.bin, "rollout", reps["dmplab_rollout"])
-        m["dmplab_rollout_abm4"] = d["timings"]["abm4"]["median_s"]
-        m["dmplab_rollout_rk4"] = d["timings"]["rk4"]["median_s"]
-        # generalize: NumPy, then dmplab
-        m["numpy_naive"] = med(peers.time_calls(lwr.naive, reps["numpy_naive"]))
-        m["numpy_precomputed"] = med(
-            peers.time_calls(lwr.precomputed, reps["numpy_precomputed"], 10)
-        )
-        d = dmplab(args.bin, "generalize", reps["dmplab_generalize"])
-        m["dmplab_generalize"] = d["query_with_variance"]["median_s"]
-        m["dmplab_generalize_means_only"] = d["query_means_only"]["median_s"]
-        m["dmplab_reference_weights"] = d["reference_weights"]["median_s"]
-        dmplab_gen_json = d
+        if "fit" in wl:
+            # fit: peers, then dmplab
+            m["mp_fit"] = med(peers.time_calls(mp.fit, reps["mp_fit"]))
+            m["pydmps_fit"] = med(peers.time_calls(pyd.fit, reps["pydmps_fit"]))
+            d = dmplab(args.bin, "fit", reps["dmplab_fit"])
+            m["dmplab_fit"] = d["analytic"]["median_s"]
+            m["dmplab_fit_positions"] = d["positions_only"]["median_s"]
+            dmplab_fit_json = d
+        if "rollout" in wl:
+            # rollout: peers, then dmplab
+            m["mp_rollout_rk4"] = med(
+                peers.time_calls(lambda: mp.rollout("rk4-cython"), reps["mp_rollout_rk4"])
+            )
+            m["mp_rollout_euler"] = med(
+                peers.time_calls(lambda: mp.rollout("euler-cython"), reps["mp_rollout_euler"])
+            )
+            m["pydmps_rollout"] = med(peers.time_calls(pyd.rollout, reps["pydmps_rollout"]))
+            d = dmplab(args.bin, "rollout", reps["dmplab_rollout"])
+            m["dmplab_rollout_abm4"] = d["timings"]["abm4"]["median_s"]
+            m["dmplab_rollout_rk4"] = d["timings"]["rk4"]["median_s"]
+            dmplab_roll_json = d
+        if "generalize" in wl:
+            # generalize: NumPy, then dmplab
+            m["numpy_naive"] = med(peers.time_calls(lwr.naive, reps["numpy_naive"]))
+            m["numpy_precomputed"] = med(
+                peers.time_calls(lwr.precomputed, reps["numpy_precomputed"], 10)
+            )
+            d = dmplab(args.bin, "generalize", reps["dmplab_generalize"])
+            m["dmplab_generalize"] = d["query_with_variance"]["median_s"]
+            m["dmplab_generalize_means_only"] = d["query_means_only"]["median_s"]
+            m["dmplab_reference_weights"] = d["reference_weights"]["median_s"]
+            dmplab_gen_json = d
+        if "cartesian" in wl:
+            # Cartesian: the peer's fit and rollout, then dmplab's (one process, both timed)
+            m["mpc_fit"] = med(peers.time_calls(mpc.fit, reps["mpc_fit"]))
+            m["mpc_rollout"] = med(peers.time_calls(mpc.rollout, reps["mpc_rollout"]))
+            d = dmplab(args.bin, "cartesian", reps["dmplab_cartesian"])
+            m["dmplab_cartesian_fit"] = d["fit"]["median_s"]
+            m["dmplab_cartesian_rollout_abm4"] = d["rollout"]["abm4"]["median_s"]
+            m["dmplab_cartesian_rollout_rk4"] = d["rollout"]["rk4"]["median_s"]
+            dmplab_cart_json = d
         per_round.append(m)
         print(
             f"  round {r + 1}/{rounds}: idle {idle['idle_fraction']:.2f}"
             f"{'' if idle['idle'] else ' (busy, waited ' + str(idle['waited_s']) + ' s)'}, "
-            f"fit {m['mp_fit'] / m['dmplab_fit']:.0f}x, "
-            f"rollout {m['mp_rollout_rk4'] / m['dmplab_rollout_abm4']:.0f}x, "
-            f"generalize {m['numpy_naive'] / m['dmplab_generalize']:.0f}x",
+            + ", ".join(
+                f"{name} {m[pk] / m[dk]:.0f}x" for name, pk, dk in TARGET_ROWS if pk in m
+            ),
             flush=True,
         )
 
     def over_rounds(key):
         return med([m[key] for m in per_round])
 
-    dmplab_err = dmplab_fit_json["errors"]
-    mp_err, pyd_err = peer_err["movement_primitives"], peer_err["pydmps"]
-    rows_spec = [
-        (
-            "fit",
-            "movement_primitives DMP.imitate",
-            "mp_fit",
-            "fit_discrete",
-            "dmplab_fit",
-            mp_err["rk4-cython"],
-            dmplab_err["abm4"],
-        ),
-        (
-            "fit",
-            "movement_primitives DMP.imitate",
-            "mp_fit",
-            "from_positions + fit_discrete",
-            "dmplab_fit_positions",
-            mp_err["rk4-cython"],
-            dmplab_err["positions_only_abm4"],
-        ),
-        (
-            "fit",
-            "pydmps imitate_path",
-            "pydmps_fit",
-            "fit_discrete",
-            "dmplab_fit",
-            pyd_err["euler"],
-            dmplab_err["abm4"],
-        ),
-        (
-            "fit",
-            "pydmps imitate_path",
-            "pydmps_fit",
-            "from_positions + fit_discrete",
-            "dmplab_fit_positions",
-            pyd_err["euler"],
-            dmplab_err["positions_only_abm4"],
-        ),
-        (
-            "rollout",
-            "movement_primitives open_loop rk4-cython",
-            "mp_rollout_rk4",
-            "rollout Abm4",
-            "dmplab_rollout_abm4",
-            mp_err["rk4-cython"],
-            dmplab_err["abm4"],
-        ),
-        (
-            "rollout",
-            "movement_primitives open_loop rk4-cython",
-            "mp_rollout_rk4",
-            "rollout Rk4",
-            "dmplab_rollout_rk4",
-            mp_err["rk4-cython"],
-            dmplab_err["rk4"],
-        ),
-        (
-            "rollout",
-            "movement_primitives open_loop euler-cython",
-            "mp_rollout_euler",
-            "rollout Abm4",
-            "dmplab_rollout_abm4",
-            mp_err["euler-cython"],
-            dmplab_err["abm4"],
-        ),
-        (
-            "rollout",
-            "pydmps rollout (Euler)",
-            "pydmps_rollout",
-            "rollout Abm4",
-            "dmplab_rollout_abm4",
-            pyd_err["euler"],
-            dmplab_err["abm4"],
-        ),
-        (
-            "rollout",
-            "pydmps rollout (Euler)",
-            "pydmps_rollout",
-            "rollout Rk4",
-            "dmplab_rollout_rk4",
-            pyd_err["euler"],
-            dmplab_err["rk4"],
-        ),
-        (
-            "generalize",
-            "NumPy eq 12, naive (raw samples)",
-            "numpy_naive",
-            "generalize (default)",
-            "dmplab_generalize",
-            agreement["naive_vs_dmplab_max_rel"],
-            None,
-        ),
-        (
-            "generalize",
-            "NumPy eq 12, precomputed X_k^T X_k",
-            "numpy_precomputed",
-            "generalize (default)",
-            "dmplab_generalize",
-            agreement["precomputed_vs_dmplab_max_rel"],
-            None,
-        ),
-    ]
+    rows_spec = []
+    dmplab_err = None
+    if "fit" in wl or "rollout" in wl:
+        dmplab_err = (dmplab_fit_json if "fit" in wl else dmplab_roll_json)["errors"]
+        mp_err, pyd_err = peer_err["movement_primitives"], peer_err["pydmps"]
+        rows_spec += [
+            (
+                "fit",
+                "movement_primitives DMP.imitate",
+                "mp_fit",
+                "fit_discrete",
+                "dmplab_fit",
+                mp_err["rk4-cython"],
+                dmplab_err["abm4"],
+            ),
+            (
+                "fit",
+                "movement_primitives DMP.imitate",
+                "mp_fit",
+                "from_positions + fit_discrete",
+                "dmplab_fit_positions",
+                mp_err["rk4-cython"],
+                dmplab_err["positions_only_abm4"],
+            ),
+            (
+                "fit",
+                "pydmps imitate_path",
+                "pydmps_fit",
+                "fit_discrete",
+                "dmplab_fit",
+                pyd_err["euler"],
+                dmplab_err["abm4"],
+            ),
+            (
+                "fit",
+                "pydmps imitate_path",
+                "pydmps_fit",
+                "from_positions + fit_discrete",
+                "dmplab_fit_positions",
+                pyd_err["euler"],
+                dmplab_err["positions_only_abm4"],
+            ),
+            (
+                "rollout",
+                "movement_primitives open_loop rk4-cython",
+                "mp_rollout_rk4",
+                "rollout Abm4",
+                "dmplab_rollout_abm4",
+                mp_err["rk4-cython"],
+                dmplab_err["abm4"],
+            ),
+            (
+                "rollout",
+                "movement_primitives open_loop rk4-cython",
+                "mp_rollout_rk4",
+                "rollout Rk4",
+                "dmplab_rollout_rk4",
+                mp_err["rk4-cython"],
+                dmplab_err["rk4"],
+            ),
+            (
+                "rollout",
+                "movement_primitives open_loop euler-cython",
+                "mp_rollout_euler",
+                "rollout Abm4",
+                "dmplab_rollout_abm4",
+                mp_err["euler-cython"],
+                dmplab_err["abm4"],
+            ),
+            (
+                "rollout",
+                "pydmps rollout (Euler)",
+                "pydmps_rollout",
+                "rollout Abm4",
+                "dmplab_rollout_abm4",
+                pyd_err["euler"],
+                dmplab_err["abm4"],
+            ),
+            (
+                "rollout",
+                "pydmps rollout (Euler)",
+                "pydmps_rollout",
+                "rollout Rk4",
+                "dmplab_rollout_rk4",
+                pyd_err["euler"],
+                dmplab_err["rk4"],
+            ),
+        ]
+        rows_spec = [r for r in rows_spec if r[0] in wl]
+    if "generalize" in wl:
+        rows_spec += [
+            (
+                "generalize",
+                "NumPy eq 12, naive (raw samples)",
+                "numpy_naive",
+                "generalize (default)",
+                "dmplab_generalize",
+                agreement["naive_vs_dmplab_max_rel"],
+                None,
+            ),
+            (
+                "generalize",
+                "NumPy eq 12, precomputed X_k^T X_k",
+                "numpy_precomputed",
+                "generalize (default)",
+                "dmplab_generalize",
+                agreement["precomputed_vs_dmplab_max_rel"],
+                None,
+            ),
+        ]
+    if "cartesian" in wl:
+        dc_err = dmplab_cart_json["errors"]
+        mpc_err = cart_err["movement_primitives"]
+        rows_spec += [
+            (
+                "cartesian fit",
+                "movement_primitives CartesianDMP.imitate",
+                "mpc_fit",
+                "fit_cartesian",
+                "dmplab_cartesian_fit",
+                mpc_err,
+                dc_err["abm4"],
+            ),
+            (
+                "cartesian rollout",
+                "movement_primitives CartesianDMP.open_loop (rk4-cython)",
+                "mpc_rollout",
+                "rollout_cartesian Abm4",
+                "dmplab_cartesian_rollout_abm4",
+                mpc_err,
+                dc_err["abm4"],
+            ),
+            (
+                "cartesian rollout",
+                "movement_primitives CartesianDMP.open_loop (rk4-cython)",
+                "mpc_rollout",
+                "rollout_cartesian Rk4",
+                "dmplab_cartesian_rollout_rk4",
+                mpc_err,
+                dc_err["rk4"],
+            ),
+        ]
     rows = []
     for workload, peer, pk, dname, dk, perr, derr in rows_spec:
         pm, dm = over_rounds(pk), over_rounds(dk)
@@ -340,15 +441,16 @@ def main():
             "ratio": pm / dm,
             "ratio_rounds_min": min(per),
             "ratio_rounds_max": max(per),
+            "peer_key": pk,
+            "dmplab_key": dk,
         }
         if derr is None:
             row["weights_max_rel_diff_vs_dmplab"] = perr
         else:
-            row["peer_error"] = {"mean_rad": perr["mean_rad"], "max_rad": perr["max_rad"]}
-            row["dmplab_error"] = {"mean_rad": derr["mean_rad"], "max_rad": derr["max_rad"]}
-            row["dmplab_at_least_as_accurate"] = (
-                derr["mean_rad"] <= perr["mean_rad"] and derr["max_rad"] <= perr["max_rad"]
-            )
+            keep = [k for k in derr if k.endswith(("_rad", "_mm", "_deg"))]
+            row["peer_error"] = {k: perr[k] for k in keep}
+            row["dmplab_error"] = {k: derr[k] for k in keep}
+            row["dmplab_at_least_as_accurate"] = as_accurate(derr, perr)
         rows.append(row)
 
     # Table
@@ -359,8 +461,8 @@ def main():
         "dmplab",
         "dmplab median",
         "ratio (rounds)",
-        "error peer mean/max (rad)",
-        "error dmplab mean/max (rad)",
+        "error peer mean/max",
+        "error dmplab mean/max",
     ]
     lines = []
     for row in rows:
@@ -386,8 +488,8 @@ def main():
     print()
     print("\n".join(table))
 
-    def target(workload, idx):
-        r = rows[idx]
+    def target(workload, pk, dk):
+        r = next(r for r in rows if r["peer_key"] == pk and r["dmplab_key"] == dk)
         return {
             "workload": workload,
             "row": f"{r['peer']} / dmplab {r['dmplab']}",
@@ -396,7 +498,11 @@ def main():
             "pass": r["ratio"] >= TARGETS[workload],
         }
 
-    targets = [target("fit", 0), target("rollout", 4), target("generalize", 9)]
+    targets = [
+        target(name, pk, dk)
+        for name, pk, dk in TARGET_ROWS
+        if any(r["peer_key"] == pk and r["dmplab_key"] == dk for r in rows)
+    ]
     accurate = all(r.get("dmplab_at_least_as_accurate", True) for r in rows)
     print()
     for t in targets:
@@ -405,16 +511,26 @@ def main():
             f"{'pass' if t['pass'] else 'MISS'}"
         )
     print(
-        f"accuracy: dmplab at least as accurate as every peer on every fit/rollout row: "
-        f"{'yes' if accurate else 'NO'}; NumPy eq 12 weights = dmplab's to "
-        f"{worst:.1e} relative (naive and precomputed)"
+        f"accuracy: dmplab at least as accurate as every peer on every fit/rollout row "
+        f"(mean and max; position and orientation for Cartesian): {'yes' if accurate else 'NO'}"
+        + (
+            f"; NumPy eq 12 weights = dmplab's to {worst:.1e} relative (naive and precomputed)"
+            if worst is not None
+            else ""
+        )
     )
-    extra = (
-        f"dmplab generalize without GPR variances: {fmt_time(over_rounds('dmplab_generalize_means_only'))} "
-        f"(naive NumPy / that = {over_rounds('numpy_naive') / over_rounds('dmplab_generalize_means_only'):.0f}x); "
-        f"dmplab reference_weights (its own naive eq 12): {fmt_time(over_rounds('dmplab_reference_weights'))}"
-    )
-    print(extra)
+    if "generalize" in wl:
+        extra = (
+            f"dmplab generalize without GPR variances: {fmt_time(over_rounds('dmplab_generalize_means_only'))} "
+            f"(naive NumPy / that = {over_rounds('numpy_naive') / over_rounds('dmplab_generalize_means_only'):.0f}x); "
+            f"dmplab reference_weights (its own naive eq 12): {fmt_time(over_rounds('dmplab_reference_weights'))}"
+        )
+        print(extra)
+    if "cartesian" in wl:
+        print(
+            "CartesianDMP with its default gains (alpha_y 25, beta_y 6.25): "
+            + fmt_err(cart_err["movement_primitives (alpha_y 25, beta_y 6.25)"])
+        )
     busy = [m["round"] for m in per_round if not m["idle"]]
     print(
         f"rounds started on a busy machine (< {args.idle_threshold:.0%} idle after waiting "
@@ -452,11 +568,21 @@ def main():
         "targets": targets,
         "dmplab_at_least_as_accurate": accurate,
         "numpy_agreement": agreement,
+        "workloads": wl,
         "errors": {"peers": peer_err, "dmplab": dmplab_err},
-        "dmplab_generalize": {
-            k: dmplab_gen_json[k]
-            for k in ("examples_used", "inside_hull", "weights_vs_reference_max_rel")
-        },
+        "cartesian_errors": (
+            {"peers": cart_err, "dmplab": dmplab_cart_json["errors"]}
+            if "cartesian" in wl
+            else None
+        ),
+        "dmplab_generalize": (
+            {
+                k: dmplab_gen_json[k]
+                for k in ("examples_used", "inside_hull", "weights_vs_reference_max_rel")
+            }
+            if "generalize" in wl
+            else None
+        ),
         "medians_over_rounds": {
             k: over_rounds(k)
             for k in per_round[0]

@@ -11,6 +11,11 @@ Workloads (the dmplab side is `dmplab-compare`, same data and sizes):
 3. reproduction error of 1 + 2 against the analytic minimum-jerk movement: per-joint absolute
    position error at each output sample's own time, mean over samples x DOFs and max (rad).
 4. one generalization query: `numpy_lwr.py` (naive from raw samples, and precomputed).
+5. Cartesian: movement_primitives `CartesianDMP.imitate(T, Y)` on the pose demonstration of
+   `crates/dmp/benches/cartesian.rs` (1000 samples over 1 s, position + quaternion w, x, y, z,
+   exported by `dmplab-compare cartesian --export`), N = 50, and `CartesianDMP.open_loop()`,
+   1000 steps of 1 ms; errors against the analytic pose path at the rollout's time stamps:
+   position (mm, Euclidean) and orientation (deg, rotation angle `2 acos |<q, q_ref>|`).
 
 Configuration, from reading the installed sources:
 
@@ -29,6 +34,15 @@ Configuration, from reading the installed sources:
   999 ms (linear interpolation), and `rollout()` makes 1000 steps. Time alignment: row i of
   the rollout is the state AFTER step i + 1, i.e. at t = (i + 1) dt (the start is not
   returned). Its weights come from per-basis weighted regression (not a joint least squares).
+
+- movement_primitives 0.9.1 `CartesianDMP(execution_time=1.0, dt=0.001,
+  n_weights_per_dim=50, alpha_y=12, beta_y=3)`, everything else at the library's defaults
+  (int_dt = 0.001 = dt, smooth_scaling False, overlap 0.8, canonical alpha ln 100;
+  `imitate` without regularization, `open_loop()` with its default step functions, "rk4-cython"
+  for the position and the Cython quaternion integrator). Its quaternion transformation system
+  is `tau^2 eta' = alpha_y (beta_y 2 log(g q*) - tau eta) + f`, the form dmplab's Cartesian DMP
+  uses, so the same gains apply (its defaults, 25 / 6.25, are also run for the accuracy).
+  `open_loop` returns T = arange(0, 1 + dt, dt), 1001 samples, Y[0] the start.
 
 The peers' default gains are also run, for the accuracy only (`errors_default_gains`).
 """
@@ -161,6 +175,84 @@ def peer_errors():
             ).errors(),
             "pydmps (ay 25, by 6.25, ax 1)": Pydmps(25.0, 1.0).errors(),
         },
+    }
+
+
+# --- movement_primitives CartesianDMP --------------------------------------------------------
+
+
+def load_pose_export(path):
+    with open(path, encoding="utf-8") as fh:
+        doc = json.load(fh)
+    demo, ref = doc["demonstration"], doc["reference"]
+    T = np.asarray(demo["times"])
+    Y = np.hstack(
+        (np.asarray(demo["positions"]).reshape(-1, 3), np.asarray(demo["quaternions"]))
+    )
+    ref_t = np.asarray(ref["times"])
+    ref_y = np.hstack(
+        (np.asarray(ref["positions"]).reshape(-1, 3), np.asarray(ref["quaternions"]))
+    )
+    return doc, T, Y, ref_t, ref_y
+
+
+def pose_error(times, y, ref_t, ref_y):
+    """Position (mm) and rotation angle (deg) errors of poses y (n x 7, quaternion w, x, y, z)
+    against the reference poses at the same time stamps."""
+    if len(times) != len(ref_t) or not np.allclose(times, ref_t, atol=1e-9):
+        raise ValueError(
+            f"rollout times ({len(times)}, {times[0]}..{times[-1]}) are not the reference's "
+            f"({len(ref_t)}, {ref_t[0]}..{ref_t[-1]})"
+        )
+    dp = np.linalg.norm(y[:, :3] - ref_y[:, :3], axis=1) * 1e3
+    q = y[:, 3:] / np.linalg.norm(y[:, 3:], axis=1)[:, None]
+    dot = np.clip(np.abs(np.sum(q * ref_y[:, 3:], axis=1)), 0.0, 1.0)
+    da = np.degrees(2.0 * np.arccos(dot))
+    return {
+        "position_mean_mm": float(dp.mean()),
+        "position_max_mm": float(dp.max()),
+        "angle_mean_deg": float(da.mean()),
+        "angle_max_deg": float(da.max()),
+        "samples": len(times),
+        "t_first": float(times[0]),
+        "t_last": float(times[-1]),
+    }
+
+
+class MovementPrimitivesCartesian:
+    name = "movement_primitives CartesianDMP"
+
+    def __init__(self, export_path, alpha_y=ALPHA_Z, beta_y=BETA_Z):
+        from movement_primitives.dmp import CartesianDMP
+
+        doc, self.T, self.Y, self.ref_t, self.ref_y = load_pose_export(export_path)
+        self.dmp = CartesianDMP(
+            execution_time=float(self.T[-1] - self.T[0]),
+            dt=doc["dt"],
+            n_weights_per_dim=doc["n_basis"],
+            alpha_y=alpha_y,
+            beta_y=beta_y,
+        )
+        self.fit()
+
+    def fit(self):
+        self.dmp.imitate(self.T, self.Y)
+
+    def rollout(self):
+        return self.dmp.open_loop()
+
+    def errors(self):
+        t, y = self.rollout()
+        return pose_error(t, y, self.ref_t, self.ref_y)
+
+
+def cartesian_errors(export_path):
+    """Reproduction errors of the CartesianDMP, with dmplab's gains and with its defaults."""
+    return {
+        "movement_primitives": MovementPrimitivesCartesian(export_path).errors(),
+        "movement_primitives (alpha_y 25, beta_y 6.25)": MovementPrimitivesCartesian(
+            export_path, 25.0, 6.25
+        ).errors(),
     }
 
 

@@ -2,6 +2,7 @@
 # Side-by-side comparison of dmplab with its peers, in one command:
 #
 #   benches/compare/run.sh [--quick] [--out PATH] [--rounds N] [--idle-wait SECONDS]
+#                          [--workloads fit,rollout,generalize,cartesian]
 #
 # 1. creates (once, then reuses) a Python venv in ~/.cache/dmplab-compare/venv and installs the
 #    pinned peers from requirements.txt (movement-primitives + pytransform3d, pydmps, NumPy);

@@ -19,6 +19,13 @@
 //!   `reference_weights` (eq 12 from the raw samples). `--export PATH` writes the examples,
 //!   basis, kernel weights and the resulting weights as JSON for `numpy_lwr.py`.
 //!
+//! - `cartesian`: `fit_cartesian` on the 1000-sample, 1 s pose demonstration of
+//!   `crates/dmp/benches/cartesian.rs` (`crates/dmp/benches/fixtures/pose_demo.rs`), N = 50,
+//!   and `rollout_cartesian` of the result, 1000 steps of 1 ms with Abm4 and Rk4; errors of the
+//!   rollout against the analytic pose path at its own time stamps, position (mm, Euclidean)
+//!   and orientation (deg, the rotation angle between the quaternions). `--export PATH` writes
+//!   the demonstration and the reference samples as JSON for `peers.py`. See `cartesian.rs`.
+//!
 //! Output is one JSON object on stdout with `--json`, a short text summary otherwise.
 
 use std::hint::black_box;
@@ -40,6 +47,11 @@ mod grid_library;
 #[allow(dead_code)]
 #[path = "../../../../crates/dmp/benches/fixtures/min_jerk_demo.rs"]
 mod min_jerk_demo;
+#[allow(dead_code)]
+#[path = "../../../../crates/dmp/benches/fixtures/pose_demo.rs"]
+mod pose_demo;
+
+mod cartesian;
 
 use grid_library::{N_BASIS as LIB_N, QUERY, discrete_examples};
 use min_jerk_demo::{DOFS, demonstration, goal, start};
@@ -52,7 +64,7 @@ fn main() {
     if let Err(e) = run(std::env::args().skip(1).collect()) {
         eprintln!("dmplab-compare: {e}");
         eprintln!(
-            "usage: dmplab-compare fit|rollout|generalize [--reps R] [--json] [--export PATH]"
+            "usage: dmplab-compare fit|rollout|generalize|cartesian [--reps R] [--json] [--export PATH]"
         );
         std::process::exit(2);
     }
@@ -98,6 +110,7 @@ fn run(args: Vec<String>) -> Result<(), String> {
         "fit" => fit_workload(args.reps.unwrap_or(300)),
         "rollout" => rollout_workload(args.reps.unwrap_or(300)),
         "generalize" => generalize_workload(args.reps.unwrap_or(3000), args.export.as_deref())?,
+        "cartesian" => cartesian::workload(args.reps.unwrap_or(300), args.export.as_deref())?,
         other => return Err(format!("unknown command {other}")),
     };
     if args.json {
