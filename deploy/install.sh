@@ -5,7 +5,7 @@
 #   deploy/install.sh --roles ROLE[,ROLE...] [--secrets DIR] [--tls DIR] [--connect ENDPOINT]...
 #                     [--prune] [path/to/dmplab]        (default: $CARGO_TARGET_DIR/release/dmplab)
 #
-# ROLE is router, library, generalizer, importer, client, operator or agent-<robot id>. Each role gets a
+# ROLE is router, library, generalizer, coach, importer, client, operator or agent-<robot id>. Each role gets a
 # system user and group of its own, named dmplab-<role>, and its secrets are readable by that
 # group only (root:dmplab-<role>, 0640; add a person to dmplab-client, dmplab-operator or
 # dmplab-importer to let them use that role):
@@ -16,7 +16,8 @@
 #                ~/.cache/dmplab-zenohd); the unit dmplab-router.service;
 #   <role>       /etc/dmplab/config/<role>.json5 (its user and password); /usr/local/bin/dmplab;
 #                the unit of its service (dmplab-library.service with /var/lib/dmplab owned by
-#                dmplab-library, dmplab-generalizer@.service, dmplab-agent@.service; importer,
+#                dmplab-library, dmplab-generalizer@.service, dmplab-coach.service,
+#                dmplab-agent@.service; importer,
 #                client and operator are run by people and have none).
 # --secrets DIR  where the passwords come from: a directory made by deploy/passwords.sh (it
 #                needs only the files of this machine's roles). Without it the samples of deploy/
@@ -70,12 +71,12 @@ router=0 services=()
 for role in "${roles[@]}"; do
   case $role in
     router) router=1 ;;
-    library | generalizer | importer | client | operator) services+=("$role") ;;
+    library | generalizer | importer | client | operator | coach) services+=("$role") ;;
     agent-*)
       [[ $role =~ ^agent-[a-z0-9][a-z0-9_-]*$ ]] || die "bad robot id in $role"
       services+=("$role")
       ;;
-    *) die "unknown role $role (router, library, generalizer, importer, client, operator, agent-<id>)" ;;
+    *) die "unknown role $role (router, library, generalizer, importer, client, operator, coach, agent-<id>)" ;;
   esac
 done
 bin=${bin:-$target/release/dmplab}
@@ -204,6 +205,7 @@ for role in "${services[@]}"; do
       units+=(dmplab-library.service)
       ;;
     generalizer) units+=(dmplab-generalizer@.service) ;;
+    coach) units+=(dmplab-coach.service) ;;
     agent-*) units+=(dmplab-agent@.service) ;;
   esac
 done

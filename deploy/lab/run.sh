@@ -5,7 +5,7 @@
 # (mutual TLS between routers, user/password authentication, the default-deny ACL), and the
 # dmplab services spread over them as in a real lab, each running as its role's user:
 #
-#   host A 10.77.0.11  router, library, importer (seeding and imports)
+#   host A 10.77.0.11  router, library, importer (seeding and imports), the coach
 #   host B 10.77.0.12  router (also the robot PC's), two generalizer replicas
 #   host C 10.77.0.13  the robot PC: agents arm, hoap and humanoid; no router (they use B's)
 #   host D 10.77.0.14  router, a client and an operator: dmplab tour (robots, as the operator),
@@ -86,9 +86,9 @@ tag=$$
 # The users install.sh creates for this run, dl<pid>-<role>: they never collide with a real
 # installation on this machine, nor with another run of the lab.
 users=dl$tag-
-all_roles=(router library importer generalizer client operator agent-arm agent-hoap agent-humanoid)
+all_roles=(router library importer coach generalizer client operator agent-arm agent-hoap agent-humanoid)
 declare -A addr=([a]=10.77.0.11 [b]=10.77.0.12 [c]=10.77.0.13 [d]=10.77.0.14)
-declare -A roles=([a]=router,library,importer [b]=router,generalizer
+declare -A roles=([a]=router,library,importer,coach [b]=router,generalizer
   [c]=agent-arm,agent-hoap,agent-humanoid [d]=router,client,operator)
 routers=(a b d)
 declare -A pid=()
@@ -316,9 +316,10 @@ for h in "${routers[@]}"; do reachable "$h" 127.0.0.1 7447 || die "no router on 
 reachable c "${addr[b]}" 7447 || die "B's router does not listen for the robot PC"
 
 # --- services -----------------------------------------------------------------------------------
-say "starting the library (A), two generalizer replicas (B), three robot agents (C), each as its role's user"
+say "starting the library and the coach (A), two generalizer replicas (B), three robot agents (C), each as its role's user"
 start library a $(run_as library) "$(bin a dmplab)" library --data "$work/a/var/lib/dmplab" \
   -c "$(cfg a library)" --instance library-a
+start coach a $(run_as coach) "$(bin a dmplab)" coach-service -c "$(cfg a coach)" --instance coach-a
 start gen-b1 b $(run_as generalizer) "$(bin b dmplab)" generalizer -c "$(cfg b generalizer)" --instance gen-b1
 start gen-b2 b $(run_as generalizer) "$(bin b dmplab)" generalizer -c "$(cfg b generalizer)" --instance gen-b2
 for robot in arm hoap humanoid; do
@@ -333,9 +334,10 @@ on a $(run_as importer) "$(bin a dmplab)" seed -c "$(cfg a importer)" >"$work/lo
   dump_logs
   die "seeding through the importer role failed"
 }
-alive d 'dmplab/alive/generalizer/*' 2 && alive d 'dmplab/alive/agent/*' 3 || {
+alive d 'dmplab/alive/generalizer/*' 2 && alive d 'dmplab/alive/agent/*' 3 &&
+  alive d 'dmplab/alive/coach/*' 1 || {
   dump_logs
-  die "the generalizers or agents are not visible from host D"
+  die "the generalizers, agents or the coach are not visible from host D"
 }
 client() { on d $(run_as client) "$(bin d dmplab)" "$@"; } # client ARGS...: dmplab on D as the client
 operator() { on d $(run_as operator) "$(bin d dmplab)" "$@"; } # operator ARGS...: as the operator
@@ -592,6 +594,44 @@ done
 cells=$(cat "$work"/acl/* | wc -l)
 [ "$cells" -eq $((${#table_roles[@]} * ${#actions[@]})) ]
 verdict $? "the role x action table: $cells cells, each as designed unless listed as FAIL above (refused: a get ends without a reply, a put vanishes; nothing on the robot's trajectory key, no report)"
+
+# --- 3c. coaching: who may run a session, watch it, and publish on a robot's coaching key ----------
+# The operator starts a session (it may move a robot, so it is the operator's right, like
+# execute), a client may read its status but its start is refused (no reply: UNAVAILABLE) and
+# starts nothing; the operator aborts the session. A robot cannot publish on another robot's
+# coaching key (which the agent executes) nor subscribe to it; the coach can (the control).
+say "coaching: sessions on the coach (A) from D, as the operator and as the client"
+coach_start() { # coach_start ROLE SESSION: dmplab coach start on D as ROLE, learning only (no robot)
+  on d $(run_as "$1") "$(bin d dmplab)" coach start "$2" --task lab-coach --query 0.25 \
+    --dofs d1,d2 -c "$(cfg d "$1")"
+}
+coach_start operator lab-op >"$work/log/coach-start-operator.log" 2>&1
+op_start=$?
+client coach status lab-op -c "$(cfg d client)" >"$work/log/coach-status-client.log" 2>&1
+cl_status=$?
+coach_start client lab-cl >"$work/log/coach-start-client.log" 2>&1
+cl_start=$?
+operator coach status lab-cl -c "$(cfg d operator)" >"$work/log/coach-status-refused.log" 2>&1
+operator coach abort lab-op -c "$(cfg d operator)" >"$work/log/coach-abort-operator.log" 2>&1
+op_abort=$?
+[ $op_start -eq 0 ] && [ $cl_status -eq 0 ] && [ $op_abort -eq 0 ]
+verdict $? "the operator may start and abort a coaching session, the client may read its status (exits $op_start, $cl_status, $op_abort)"
+[ $cl_start -ne 0 ] && grep -q UNAVAILABLE "$work/log/coach-start-client.log" &&
+  grep -q 'no coaching session "lab-cl"' "$work/log/coach-status-refused.log"
+verdict $? "a client's start of a coaching session is refused (exit $cl_start, no reply: UNAVAILABLE) and no session lab-cl runs (the coach says so)"
+coaching_sub() { # coaching_sub CONFIG OUT: hoap's coaching key, for 2.5 s
+  on c "$probe" sub "$1" dmplab/robots/hoap/coaching 2.5 >"$work/$2.out" &
+}
+coaching_sub "$(cfg c agent-hoap)" hoap-coaching
+hoap_coaching=$!
+coaching_sub "$(cfg c agent-arm)" arm-coaching
+arm_coaching=$!
+sleep 0.8
+on c "$probe" put "$(cfg c agent-arm)" dmplab/robots/hoap/coaching "forged"
+on a "$probe" put "$(cfg a coach)" dmplab/robots/hoap/coaching "coach"
+wait $hoap_coaching $arm_coaching
+grep -q '^received 1$' "$work/hoap-coaching.out" && grep -q '^received 0$' "$work/arm-coaching.out"
+verdict $? "a robot cannot publish on another robot's coaching key nor subscribe to it (hoap's probe: $(got hoap-coaching) of the coach's and arm's puts; arm's probe: $(got arm-coaching))"
 
 # --- 4. a generalizer replica dies during a stream of 200 queries ------------------------------
 # The victim is frozen (SIGSTOP) for 0.4 s before its SIGKILL, so that the requests it was to
