@@ -17,7 +17,8 @@
 # it opens its session, while the right credentials open one; only router-to-router links get
 # the routers' rights; a robot's attempts to write to the library are refused, and robots
 # cannot read another robot's trajectory or publish its feedback; the role x action table (who
-# may query, command which robot, store: every cell asserted, see section 3b); killing one generalizer
+# may query, command which robot, store: every cell asserted, see section 3b); who may run a
+# coaching session, watch it, and publish on a robot's coaching key (3c); killing one generalizer
 # replica during a stream of 200 queries leaves none unanswered (by get with the Rust client's
 # retries, and by put with the replicas' take-over, every answer a policy); killing and
 # restarting the library loses no acknowledged demonstration. It prints what each host holds,
