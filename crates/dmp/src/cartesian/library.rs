@@ -139,7 +139,20 @@ impl CartesianLibrary {
     /// Those of [`TaskLibrary::new`] for the positions and queries, those of the orientation fit
     /// for each example, [`CartesianError::ExampleOutsideSpread`] for an example goal orientation
     /// farther than `max_goal_spread` from the mean.
-    pub fn new(examples: Vec<CartesianExample>, config: CartesianLibraryConfig) -> Result<Self> {
+    pub fn new(
+        examples: Vec<CartesianExample>,
+        mut config: CartesianLibraryConfig,
+    ) -> Result<Self> {
+        // A kernel left unset is the squared exponential of eq (37) here, whatever the noise
+        // model: the Matern 5/2 default for exact joint-space outputs (chosen for the
+        // calibration of their reported variance, docs/reproduction.md) put the generalized
+        // goal position of an in-between grasp of the seeded 25-grasp library 5.7 mm from the
+        // true grasp (tests/cartesian.rs), while the squared exponential keeps it within
+        // hundredths of a millimetre (docs/cartesian.md, `dmplab repro cartesian`).
+        config
+            .gp
+            .kernel
+            .get_or_insert(crate::Kernel::SquaredExponential);
         let limit = config.max_goal_spread;
         if !(limit.is_finite() && limit > 0.0 && limit < std::f64::consts::PI) {
             return Err(Error::InvalidParameter {
