@@ -61,6 +61,7 @@ def test_parser_sees_the_whole_file(proto):
         "ErrorCode",
         "CoachState",
         "TeacherFaultKind",
+        "Kernel",
     }
 
 
