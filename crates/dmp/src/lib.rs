@@ -46,8 +46,8 @@ pub use primitive::gains::Gains;
 pub use primitive::phase::{DiscretePhase, PeriodicPhase, wrap_angle};
 
 pub use regression::gpr::{
-    Gp, GpFitOptions, GpHyper, GpMean, GpMeanOutput, Kernel, MeanFunction, MultiGp, NoiseModel,
-    Prediction, VarianceCalibration,
+    Gp, GpFitOptions, GpHyper, GpMean, GpMeanOutput, HyperUncertainty, Kernel, MeanFunction,
+    MultiGp, NoiseModel, Prediction, VarianceCalibration,
 };
 pub use regression::lwr::{
     COORDINATE_TOLERANCE, GoalReading, LocalModel, Metric, coordinate_spacing, query_scales,

@@ -26,8 +26,8 @@ use crate::eval::{DEG, Progress};
 use crate::grid::Rect;
 use crate::report::{Cell, Report};
 use dmp::{
-    Example, Kernel, LibraryConfig, MeanFunction, NoiseModel, QueryOptions, TaskLibrary,
-    VarianceCalibration,
+    Example, HyperUncertainty, Kernel, LibraryConfig, MeanFunction, NoiseModel, QueryOptions,
+    TaskLibrary, VarianceCalibration,
 };
 use dmplab_robots::nalgebra::Vector3;
 use dmplab_robots::vision::{PixelNoise, StereoVision};
@@ -146,6 +146,24 @@ pub struct Setup {
     pub kernel: Option<Kernel>,
     /// The GP's mean function ([`dmp::GpFitOptions::mean`]).
     pub mean: MeanFunction,
+    /// Whether the band includes the hyperparameters' uncertainty
+    /// ([`dmp::GpFitOptions::hyper_uncertainty`]).
+    pub hyper: HyperUncertainty,
+}
+
+impl Setup {
+    /// The library defaults for the noise model `noise`: its kernel, the constant mean, no
+    /// leave-one-out scaling, the hyperparameters' uncertainty in the band.
+    pub fn default_for(noise: NoiseModel) -> Setup {
+        Setup {
+            noise,
+            calibration: VarianceCalibration::Off,
+            latent_only: false,
+            kernel: None,
+            mean: MeanFunction::Constant,
+            hyper: HyperUncertainty::default(),
+        }
+    }
 }
 
 impl Setup {
@@ -157,7 +175,7 @@ impl Setup {
         }
         .kernel_in_force();
         format!(
-            "{}, {}{}{}{}",
+            "{}, {}{}{}{}{}",
             noise_name(self.noise),
             kernel.name(),
             match self.mean {
@@ -167,6 +185,10 @@ impl Setup {
             match self.calibration {
                 VarianceCalibration::Off => "",
                 VarianceCalibration::LeaveOneOut => ", LOO-scaled",
+            },
+            match self.hyper {
+                HyperUncertainty::PointEstimate => ", point estimate",
+                HyperUncertainty::Laplace => ", Laplace",
             },
             if self.latent_only {
                 ", latent only"
@@ -263,6 +285,7 @@ pub fn build(set: &CalibrationSet, setup: Setup) -> Result<TaskLibrary> {
     config.gp.variance_calibration = setup.calibration;
     config.gp.kernel = setup.kernel;
     config.gp.mean = setup.mean;
+    config.gp.hyper_uncertainty = setup.hyper;
     Ok(TaskLibrary::new(set.examples.clone(), config)?)
 }
 
@@ -519,11 +542,34 @@ pub fn run(_settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
         };
         for &noise in models {
             for kernel in [Some(Kernel::SquaredExponential), Some(Kernel::Matern52)] {
-                // The leave-one-out scaling with the constant mean only (it stays opt-in).
-                for (mean, calibration) in [
-                    (MeanFunction::Constant, VarianceCalibration::Off),
-                    (MeanFunction::Constant, VarianceCalibration::LeaveOneOut),
-                    (MeanFunction::Linear, VarianceCalibration::Off),
+                // The leave-one-out scaling with the constant mean only (it stays opt-in);
+                // each with and without the hyperparameters' uncertainty.
+                for (mean, calibration, hyper) in [
+                    (
+                        MeanFunction::Constant,
+                        VarianceCalibration::Off,
+                        HyperUncertainty::PointEstimate,
+                    ),
+                    (
+                        MeanFunction::Constant,
+                        VarianceCalibration::Off,
+                        HyperUncertainty::Laplace,
+                    ),
+                    (
+                        MeanFunction::Constant,
+                        VarianceCalibration::LeaveOneOut,
+                        HyperUncertainty::PointEstimate,
+                    ),
+                    (
+                        MeanFunction::Linear,
+                        VarianceCalibration::Off,
+                        HyperUncertainty::PointEstimate,
+                    ),
+                    (
+                        MeanFunction::Linear,
+                        VarianceCalibration::Off,
+                        HyperUncertainty::Laplace,
+                    ),
                 ] {
                     let setup = Setup {
                         noise,
@@ -531,6 +577,7 @@ pub fn run(_settings: &Settings, progress: &dyn Progress) -> Result<Outcome> {
                         latent_only: false,
                         kernel,
                         mean,
+                        hyper,
                     };
                     for c in measure(set, setup)? {
                         cells.extend(calibration_cells(&c));
@@ -684,110 +731,5 @@ pub fn humanoid_output_noise() -> Result<Vec<f64>> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Noise-free libraries with the exact noise model give their own goals back: GPR's goal at
-    /// every training query within 0.01 deg of the example's (reaching, throwing, HOAP-3, CB-i
-    /// with its systematic vision error), and tau within 1e-4 s.
-    #[test]
-    fn exact_libraries_return_their_training_goals_within_a_hundredth_of_a_degree() {
-        let setup = Setup {
-            noise: NoiseModel::Exact,
-            calibration: VarianceCalibration::Off,
-            latent_only: false,
-            kernel: None,
-            mean: MeanFunction::Constant,
-        };
-        for set in [reaching(), throwing(), hoap(), humanoid(false, 0)].map(Result::unwrap) {
-            let library = build(&set, setup).unwrap();
-            let mut worst: f64 = 0.0;
-            for e in &set.examples {
-                let p = library.gp().predict(&e.query).unwrap();
-                let goal = last_position(&e.trajectory);
-                for (pi, g) in p.iter().zip(&goal) {
-                    worst = worst.max((pi.mean - g).abs());
-                }
-                let tau = p[goal.len()].mean;
-                assert!(
-                    (tau - e.trajectory.duration()).abs() < 1e-4,
-                    "{}: tau {tau}",
-                    set.name
-                );
-            }
-            eprintln!(
-                "{}: worst training goal error {:.2e} deg",
-                set.name,
-                worst * DEG
-            );
-            assert!(worst * DEG <= 0.01, "{}: {} deg", set.name, worst * DEG);
-        }
-    }
-
-    /// The CB-i seed library (taught through the vision's pixel noise, the seed's noise seed)
-    /// fits a GPR noise that matches the goal and tau noise this error causes
-    /// ([`humanoid_output_noise`]) within a factor of two, for every joint and for tau.
-    #[test]
-    fn cbi_fitted_noise_matches_the_simulated_vision_noise_within_a_factor_of_two() {
-        let set = humanoid(true, teach::HUMANOID_NOISE_SEED).unwrap();
-        let setup = Setup {
-            noise: NoiseModel::Fitted,
-            calibration: VarianceCalibration::Off,
-            latent_only: false,
-            kernel: None,
-            mean: MeanFunction::Constant,
-        };
-        let library = build(&set, setup).unwrap();
-        let expected = humanoid_output_noise().unwrap();
-        for (o, (gp, want)) in library.gp().outputs().iter().zip(&expected).enumerate() {
-            let fitted = gp.noise_variance().sqrt();
-            eprintln!(
-                "output {o}: fitted noise sd {fitted:.3e}, from the vision {want:.3e}, ratio {:.2}",
-                fitted / want
-            );
-            assert!(
-                (0.5..=2.0).contains(&(fitted / want)),
-                "output {o}: fitted {fitted:e} vs {want:e}"
-            );
-        }
-    }
-
-    /// With the default kernel of each noise model (Matern 5/2 for exact outputs, the squared
-    /// exponential for fitted noise), the reported 2-sigma band holds at least 90 % of the goal
-    /// and tau errors at the in-between queries of every library of the study, and at the
-    /// slightly outside queries of all but reaching, HOAP-3 and the CB-i library taught through
-    /// the pixel noise (goal 87.5 %, 89.4 %, 88.6 %; CB-i's tau 80.0 %; docs/reproduction.md
-    /// says what was tried). The band is not wider than needed for the larger errors:
-    /// its mean half width is at most 5 times the mean error (2.5 for a calibrated Gaussian)
-    /// wherever the mean error exceeds 0.01 deg (throwing's 0.006 deg errors get 8 times).
-    #[test]
-    fn default_band_covers_the_error_on_the_libraries_of_the_study() {
-        for set in sets().unwrap() {
-            let noise = if set.exact {
-                NoiseModel::Exact
-            } else {
-                NoiseModel::Fitted
-            };
-            let setup = Setup {
-                noise,
-                calibration: VarianceCalibration::Off,
-                latent_only: false,
-                kernel: None,
-                mean: MeanFunction::Constant,
-            };
-            let outside_exempt = set.name.starts_with("reaching")
-                || set.name.starts_with("HOAP")
-                || set.name.starts_with("CB-i reaching, pixel noise");
-            for c in measure(&set, setup).unwrap() {
-                eprintln!("{}", describe(&c));
-                if !(c.outside && outside_exempt) {
-                    assert!(c.goal.coverage() >= 0.9, "{}", describe(&c));
-                    assert!(c.tau.coverage() >= 0.9, "{}", describe(&c));
-                }
-                if c.goal.mean_error * DEG > 0.01 {
-                    assert!(c.goal.width_ratio() <= 5.0, "{}", describe(&c));
-                }
-            }
-        }
-    }
-}
+#[path = "calibration_tests.rs"]
+mod tests;

@@ -206,10 +206,11 @@ pub struct Generalized {
     /// GPR means of the extra outputs, in the order of the examples' `extras`.
     pub extras: Vec<f64>,
     /// GPR predictive variances of the goal a demonstration at q would have, one per goal
-    /// DOF: the latent variance (the formula under eq 36) plus the fitted noise variance
-    /// `sigma_n^2` of eq (35), both times [`crate::Gp::variance_scale`]. With noisy examples
-    /// (queries measured by vision, say) the noise is part of the error of a generalized goal,
-    /// and a band without it is too narrow: `dmplab_repro`'s calibration study measures 61 %
+    /// DOF: the latent variance (the formula under eq 36, by default with the variance of the
+    /// mean over the hyperparameters' posterior, [`crate::HyperUncertainty`]) plus the fitted
+    /// noise variance `sigma_n^2` of eq (35), both times [`crate::Gp::variance_scale`]. With
+    /// noisy examples (queries measured by vision, say) the noise is part of the error of a
+    /// generalized goal, and a band without it is too narrow: `dmplab_repro`'s calibration study measures 61 %
     /// coverage of the 2-sigma band at in-between queries without it and 94 % with it. With
     /// [`crate::NoiseModel::Exact`] the noise term is at its floor. NaN when
     /// [`QueryOptions::variance`] is off.

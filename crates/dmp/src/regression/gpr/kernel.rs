@@ -64,6 +64,22 @@ impl Kernel {
         }
     }
 
+    /// `(correlation(r2), length_derivative(r2))` with one exponential.
+    #[inline]
+    pub(super) fn correlation_and_length_derivative(self, r2: f64) -> (f64, f64) {
+        match self {
+            Kernel::SquaredExponential => {
+                let e = (-0.5 * r2).exp();
+                (e, e)
+            }
+            Kernel::Matern52 => {
+                let s = (5.0 * r2).sqrt();
+                let e = (-s).exp();
+                ((1.0 + s + s * s / 3.0) * e, 5.0 / 3.0 * (1.0 + s) * e)
+            }
+        }
+    }
+
     /// The name used in reports and on the wire's documentation.
     pub fn name(self) -> &'static str {
         match self {

@@ -6,6 +6,7 @@ use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::{Mat, Side};
 
 use super::data::{Outputs, QueryData};
+use super::hyper::{HyperUncertainty, laplace_steps};
 use super::kernel::{GpHyper, Kernel, KernelParams, covariance};
 use super::trend::{Basis, Gls, MeanFunction};
 use crate::error::{Error, Result};
@@ -111,6 +112,10 @@ pub struct GpFitOptions {
     pub kernel: Option<Kernel>,
     /// The mean function ([`MeanFunction`]; constant by default, as Appendix C).
     pub mean: MeanFunction,
+    /// Whether the predictive variance accounts for the hyperparameters' uncertainty
+    /// ([`HyperUncertainty`]; by default it does, by a Laplace approximation of their
+    /// posterior).
+    pub hyper_uncertainty: HyperUncertainty,
 }
 
 impl Default for GpFitOptions {
@@ -125,6 +130,7 @@ impl Default for GpFitOptions {
             variance_calibration: VarianceCalibration::Off,
             kernel: None,
             mean: MeanFunction::Constant,
+            hyper_uncertainty: HyperUncertainty::Laplace,
         }
     }
 }
@@ -302,14 +308,25 @@ impl Objective for NegLogMarginal<'_> {
     }
 }
 
+/// The outcome of ML-II: the optimum and, with [`HyperUncertainty::Laplace`], the principal
+/// standard-deviation steps of the Laplace approximation of the posterior around it (log
+/// units, `[ln sigma_f, ln l_1..n, ln sigma_n]`, module `hyper`).
+pub(super) struct HyperFit {
+    pub(super) hyper: GpHyper,
+    pub(super) steps: Vec<Vec<f64>>,
+}
+
 /// ML-II: maximizes the (subset) marginal likelihood over the log-hyperparameters from a few
-/// deterministic starts and returns the best, converted to original units.
+/// deterministic starts and returns the best, converted to original units, with the
+/// posterior's steps at it when asked for ([`HyperFit`]; the Hessian is that of the subset's
+/// likelihood, which overstates the posterior's width when the subset is smaller than the
+/// library).
 pub(super) fn optimize_hyper(
     data: &QueryData,
     out: &Outputs,
     opts: &GpFitOptions,
     kernel: Kernel,
-) -> Result<GpHyper> {
+) -> Result<HyperFit> {
     let dim = data.dim;
     let m = data.len();
     let scaled: Vec<f64> = out.centred.iter().map(|v| v / out.scale).collect();
@@ -350,7 +367,10 @@ pub(super) fn optimize_hyper(
     // Constant outputs carry no information about the hyperparameters (and their likelihood is
     // maximized by a degenerate covariance): keep the first start.
     if m < 2 || scaled.iter().all(|v| *v == 0.0) {
-        return Ok(to_hyper(&start(0)));
+        return Ok(HyperFit {
+            hyper: to_hyper(&start(0)),
+            steps: Vec::new(),
+        });
     }
 
     // Subset-of-data ML-II: an evenly strided subset when the library is large.
@@ -392,5 +412,12 @@ pub(super) fn optimize_hyper(
     let (theta, _) = best.ok_or(Error::Singular {
         what: "GPR covariance",
     })?;
-    Ok(to_hyper(&theta))
+    let steps = match opts.hyper_uncertainty {
+        HyperUncertainty::Laplace => laplace_steps(&mut objective, &theta, &lo, &hi),
+        HyperUncertainty::PointEstimate => Vec::new(),
+    };
+    Ok(HyperFit {
+        hyper: to_hyper(&theta),
+        steps,
+    })
 }

@@ -39,16 +39,23 @@
 //! * The noise `sigma_n` is fitted by default; outputs known to be exact pin it at the floor
 //!   ([`NoiseModel`] says why the data cannot decide). The search reaches SciPy's L-BFGS-B
 //!   optimum on the reaching datasets to within 1e-4 nats (`tests/gpr_ml2_reference.rs`).
+//! * The reported variance accounts for the hyperparameters' own uncertainty by default: the
+//!   variance of the mean over a Laplace approximation of their posterior at the ML-II
+//!   optimum ([`HyperUncertainty`], file `hyper`), which ML-II's plug-in band misses beyond
+//!   the border examples. The mean is unchanged.
 //!
 //! # Files
 //!
 //! The files split this one concept by job: `kernel` (eq 37, the covariance of eq 35 and the
 //! kernel sum of eq 17), `data` (validated training queries and outputs), `likelihood` (the
-//! ML-II objective and its search), `model` ([`Gp`], [`MultiGp`]: factorization, mean and
-//! variance) and `mean` ([`GpMean`]). Everything public is re-exported here and at the crate
-//! root.
+//! ML-II objective and its search), `hyper` (the hyperparameters' posterior in the variance),
+//! `model` ([`Gp`], [`MultiGp`]: factorization, mean and variance) and `mean` ([`GpMean`]).
+//! Everything public is re-exported here and at the crate root.
 
 mod data;
+mod hyper;
+#[cfg(test)]
+mod hyper_tests;
 mod kernel;
 mod likelihood;
 mod mean;
@@ -59,6 +66,7 @@ mod trend;
 #[cfg(test)]
 mod trend_tests;
 
+pub use hyper::HyperUncertainty;
 pub use kernel::{GpHyper, Kernel};
 pub use likelihood::{GpFitOptions, NoiseModel, VarianceCalibration};
 pub use mean::{GpMean, GpMeanOutput};

@@ -6,6 +6,7 @@ use faer::Mat;
 use faer::linalg::solvers::Solve;
 
 use super::data::{Outputs, QueryData};
+use super::hyper::{Fitted, HyperSpread};
 use super::kernel::{
     GpHyper, Kernel, KernelParams, covariance, factor_with_jitter, posterior_mean, scaled_sq_dist,
 };
@@ -21,7 +22,10 @@ pub struct Prediction {
     /// Predictive variance of the latent function (the formula under eq (36)), in squared output
     /// units. It does **not** include the observation noise; add [`Gp::noise_variance`] for the
     /// variance of a new noisy observation. Rounding can make the formula slightly negative at
-    /// training points; such values are clamped to 0. Multiplied by [`Gp::variance_scale`].
+    /// training points; such values are clamped to 0. With
+    /// [`HyperUncertainty::Laplace`](crate::HyperUncertainty) (the default) it includes the
+    /// variance of the mean over the hyperparameters' posterior ([`Gp::hyper_directions`]).
+    /// Multiplied by [`Gp::variance_scale`].
     pub variance: f64,
 }
 
@@ -57,6 +61,9 @@ pub struct Gp {
     lml: f64,
     /// Factor on every predictive variance ([`VarianceCalibration`]; 1 when off).
     variance_scale: f64,
+    /// The hyperparameters' posterior spread of the mean (module `hyper`; empty: the point
+    /// estimate's variance).
+    spread: HyperSpread,
 }
 
 impl std::fmt::Debug for Gp {
@@ -71,6 +78,7 @@ impl std::fmt::Debug for Gp {
             .field("jitter", &self.jitter)
             .field("log_marginal_likelihood", &self.lml)
             .field("variance_scale", &self.variance_scale)
+            .field("hyper_directions", &self.spread.len())
             .finish_non_exhaustive()
     }
 }
@@ -108,6 +116,7 @@ impl Gp {
             hyper,
             Kernel::SquaredExponential,
             MeanFunction::Constant,
+            &[],
         )
     }
 
@@ -139,14 +148,14 @@ impl Gp {
     ) -> Result<Gp> {
         let data = QueryData::new(queries, false)?;
         let out = Outputs::new(y, data.len())?;
-        Self::build(&data, &out, hyper, kernel, mean)
+        Self::build(&data, &out, hyper, kernel, mean, &[])
     }
 
     fn fit_validated(data: &QueryData, y: &[f64], opts: &GpFitOptions) -> Result<Gp> {
         let out = Outputs::new(y, data.len())?;
         let kernel = opts.kernel_in_force();
         let fitted = optimize_hyper(data, &out, opts, kernel)
-            .and_then(|hyper| Self::build(data, &out, hyper, kernel, opts.mean));
+            .and_then(|fit| Self::build(data, &out, fit.hyper, kernel, opts.mean, &fit.steps));
         let mut gp = match fitted {
             // A trend the data cannot support (every start infeasible) falls back to the
             // constant mean rather than failing the library.
@@ -155,8 +164,15 @@ impl Gp {
                     mean: MeanFunction::Constant,
                     ..opts.clone()
                 };
-                let hyper = optimize_hyper(data, &out, &constant, kernel)?;
-                Self::build(data, &out, hyper, kernel, MeanFunction::Constant)?
+                let fit = optimize_hyper(data, &out, &constant, kernel)?;
+                Self::build(
+                    data,
+                    &out,
+                    fit.hyper,
+                    kernel,
+                    MeanFunction::Constant,
+                    &fit.steps,
+                )?
             }
             other => other?,
         };
@@ -209,14 +225,30 @@ impl Gp {
         })
     }
 
+    /// The variance of the mean over the hyperparameters' posterior at `q` (module `hyper`; 0
+    /// without it), unscaled.
+    fn hyper_variance(&self, q: &[f64]) -> f64 {
+        self.spread
+            .variance(
+                q,
+                &self.queries,
+                &self.z,
+                &self.params,
+                self.trend.as_ref().map(|t| &t.basis),
+            )
+            .max(0.0)
+    }
+
     /// Factors `K(Q, Q) + sigma_n^2 I` (with jitter if needed) and precomputes `z` of eq (16);
-    /// with a linear trend also its coefficients (module `trend`).
+    /// with a linear trend also its coefficients (module `trend`); with posterior `steps` of
+    /// the hyperparameters (module `hyper`, empty: none) what their spread of the mean needs.
     fn build(
         data: &QueryData,
         out: &Outputs,
         hyper: GpHyper,
         kernel: Kernel,
         mean: MeanFunction,
+        steps: &[Vec<f64>],
     ) -> Result<Gp> {
         let params = hyper.params(data.dim, kernel)?;
         let n = data.len();
@@ -248,6 +280,21 @@ impl Gp {
             Some((basis, _, gls)) => basis.original_units(&gls.beta, data.dim, out.mean),
             None => (out.mean, Vec::new()),
         };
+        let spread = if steps.is_empty() {
+            HyperSpread::default()
+        } else {
+            HyperSpread::new(
+                &Fitted {
+                    flat: &data.flat,
+                    dim: data.dim,
+                    params: &params,
+                    llt: &llt,
+                    z: &z,
+                    trend: trend.as_ref().map(|(_, _, gls)| gls),
+                },
+                steps,
+            )
+        };
         let trend = trend.map(|(basis, _, gls)| Trend { basis, gls });
         let mut l_cols = Vec::with_capacity(n * (n + 1) / 2);
         for j in 0..n {
@@ -268,6 +315,7 @@ impl Gp {
             l_inv_diag,
             lml,
             variance_scale: 1.0,
+            spread,
         })
     }
 
@@ -310,7 +358,7 @@ impl Gp {
         self.check_query(q)?;
         let mut kstar = vec![0.0; self.len()];
         let mean = self.kernel_vector(q, &mut kstar);
-        let added = self.trend_variance(q, &kstar);
+        let added = self.trend_variance(q, &kstar) + self.hyper_variance(q);
         let vtv = latent_vtv(&[self], &mut kstar)[0];
         Ok(Prediction {
             mean,
@@ -459,6 +507,21 @@ impl Gp {
         self.variance_scale
     }
 
+    /// The hyperparameters' posterior spread (module `hyper`).
+    #[cfg(test)]
+    pub(super) fn spread(&self) -> &HyperSpread {
+        &self.spread
+    }
+
+    /// Number of principal directions of the hyperparameters' posterior whose spread of the
+    /// mean is part of [`Prediction::variance`] (0: the ML-II point estimate's variance, with
+    /// [`HyperUncertainty::PointEstimate`](crate::HyperUncertainty), fixed hyperparameters, or
+    /// when the optimum leaves no component free).
+    #[must_use]
+    pub fn hyper_directions(&self) -> usize {
+        self.spread.len()
+    }
+
     /// Extra diagonal term that was needed to factor the covariance (0 unless the matrix was
     /// numerically not positive definite). The weights and variances include it: it acts as
     /// additional noise variance.
@@ -529,6 +592,7 @@ impl MultiGp {
                     h,
                     Kernel::SquaredExponential,
                     MeanFunction::Constant,
+                    &[],
                 )
             })
             .collect::<Result<Vec<_>>>()?;
@@ -601,7 +665,7 @@ impl MultiGp {
             .outputs
             .iter()
             .zip(kstar.chunks_exact(m))
-            .map(|(gp, k)| gp.trend_variance(q, k))
+            .map(|(gp, k)| gp.trend_variance(q, k) + gp.hyper_variance(q))
             .collect();
         let gps: Vec<&Gp> = self.outputs.iter().collect();
         let vtv = latent_vtv(&gps, &mut kstar);

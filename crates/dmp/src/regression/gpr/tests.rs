@@ -173,12 +173,17 @@ fn with_hyper_matches_dense_computation() {
 }
 
 /// The packed forward substitution of the variance (one GP, and several in lockstep)
-/// against faer's triangular solve with the same factor.
+/// against faer's triangular solve with the same factor (the point estimate's variance: the
+/// hyperparameters' posterior term has its own tests, `hyper_tests`).
 #[test]
 fn variance_equals_a_triangular_solve_with_the_factor() {
     let (q, y0) = random_data(25, 5);
     let y1: Vec<f64> = q.iter().map(|p| p[0] - 2.0 * p[1]).collect();
-    let m = MultiGp::fit(&q, &[&y0[..], &y1[..]], &GpFitOptions::default()).unwrap();
+    let opts = GpFitOptions {
+        hyper_uncertainty: HyperUncertainty::PointEstimate,
+        ..GpFitOptions::default()
+    };
+    let m = MultiGp::fit(&q, &[&y0[..], &y1[..]], &opts).unwrap();
     let data = QueryData::new(&q, false).unwrap();
     for p in [[0.3, 0.4], [1.9, 0.9], [q[7][0], q[7][1]], [5.0, 5.0]] {
         let all = m.predict(&p).unwrap();
