@@ -245,7 +245,9 @@ impl HyperSpread {
         self.directions.iter().map(|d| &d.step[..]).collect()
     }
 
-    /// `sum_j (d mu* / d s_j)^2` at `q` (module `hyper`); 0 without directions.
+    /// `sum_j (d mu* / d s_j)^2` at `q` (module `hyper`) from the kernel vector `kstar =
+    /// k(q, Q)` the mean was computed with (no exponential evaluated again); 0 without
+    /// directions.
     pub(super) fn variance(
         &self,
         q: &[f64],
@@ -253,6 +255,7 @@ impl HyperSpread {
         z: &[f64],
         params: &KernelParams,
         basis: Option<&Basis>,
+        kstar: &[f64],
     ) -> f64 {
         if self.directions.is_empty() {
             return 0.0;
@@ -260,10 +263,9 @@ impl HyperSpread {
         let dim = q.len();
         let mut d_mu = vec![0.0; self.directions.len()];
         let mut d2 = vec![0.0; dim];
-        for (k, (qk, zk)) in flat.chunks_exact(dim).zip(z).enumerate() {
+        for (k, ((qk, zk), &kstar)) in flat.chunks_exact(dim).zip(z).zip(kstar).enumerate() {
             let r2 = scaled_terms(q, qk, &params.inv_l2, &mut d2);
-            let (rho, length) = params.kernel.correlation_and_length_derivative(r2);
-            let (kstar, length) = (params.signal_var * rho, params.signal_var * length);
+            let length = kstar * params.kernel.length_over_correlation(r2);
             for (acc, dir) in d_mu.iter_mut().zip(&self.directions) {
                 let along: f64 = d2.iter().zip(&dir.lengths).map(|(d, s)| d * s).sum();
                 let dk = 2.0 * dir.signal * kstar + length * along;

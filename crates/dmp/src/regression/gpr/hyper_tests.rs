@@ -19,9 +19,12 @@ impl Lcg {
     }
 }
 
+/// Query points, one `Vec` each.
+type Points = Vec<Vec<f64>>;
+
 /// A 5 x 5 grid on the unit square, the in-between probes (cell centres and edge midpoints)
 /// and the ring a quarter spacing outside it: the calibration study's probe layout.
-fn layout() -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+fn layout() -> (Points, Points, Points) {
     let h = 0.25;
     let mut train = vec![];
     for i in 0..5 {

@@ -80,6 +80,20 @@ impl Kernel {
         }
     }
 
+    /// `length_derivative(r2) / correlation(r2)` without an exponential: 1 for the squared
+    /// exponential, `5/3 (1 + sqrt5 r) / (1 + sqrt5 r + 5 r^2 / 3)` for Matern 5/2. With a
+    /// kernel vector at hand, its length derivative is this times the kernel value.
+    #[inline]
+    pub(super) fn length_over_correlation(self, r2: f64) -> f64 {
+        match self {
+            Kernel::SquaredExponential => 1.0,
+            Kernel::Matern52 => {
+                let s = (5.0 * r2).sqrt();
+                5.0 / 3.0 * (1.0 + s) / (1.0 + s + s * s / 3.0)
+            }
+        }
+    }
+
     /// The name used in reports and on the wire's documentation.
     pub fn name(self) -> &'static str {
         match self {

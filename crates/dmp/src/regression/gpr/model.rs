@@ -226,8 +226,9 @@ impl Gp {
     }
 
     /// The variance of the mean over the hyperparameters' posterior at `q` (module `hyper`; 0
-    /// without it), unscaled.
-    fn hyper_variance(&self, q: &[f64]) -> f64 {
+    /// without it), unscaled, from the kernel vector `kstar` (before the substitution
+    /// overwrites it).
+    fn hyper_variance(&self, q: &[f64], kstar: &[f64]) -> f64 {
         self.spread
             .variance(
                 q,
@@ -235,6 +236,7 @@ impl Gp {
                 &self.z,
                 &self.params,
                 self.trend.as_ref().map(|t| &t.basis),
+                kstar,
             )
             .max(0.0)
     }
@@ -358,7 +360,7 @@ impl Gp {
         self.check_query(q)?;
         let mut kstar = vec![0.0; self.len()];
         let mean = self.kernel_vector(q, &mut kstar);
-        let added = self.trend_variance(q, &kstar) + self.hyper_variance(q);
+        let added = self.trend_variance(q, &kstar) + self.hyper_variance(q, &kstar);
         let vtv = latent_vtv(&[self], &mut kstar)[0];
         Ok(Prediction {
             mean,
@@ -665,7 +667,7 @@ impl MultiGp {
             .outputs
             .iter()
             .zip(kstar.chunks_exact(m))
-            .map(|(gp, k)| gp.trend_variance(q, k) + gp.hyper_variance(q))
+            .map(|(gp, k)| gp.trend_variance(q, k) + gp.hyper_variance(q, k))
             .collect();
         let gps: Vec<&Gp> = self.outputs.iter().collect();
         let vtv = latent_vtv(&gps, &mut kstar);
