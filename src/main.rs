@@ -15,6 +15,7 @@ use clap::{Parser, Subcommand};
 use dmplab_proto::v1;
 
 mod coach;
+mod physics;
 mod query;
 mod repro;
 mod robots;

@@ -170,7 +170,7 @@ pub async fn agent(args: AgentArgs) -> Result<()> {
 }
 
 /// Connects to the ROS 2 robot (blocking: it waits for the first joint state).
-async fn ros2_backend(
+pub(crate) async fn ros2_backend(
     session: &zenoh::Session,
     args: &dmplab_agents::ros2::Ros2Args,
     kind: RobotKind,

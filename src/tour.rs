@@ -4,6 +4,7 @@
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 use dmplab_client::Client;
+use dmplab_client::tour::physics::{Measured, PhysicsRow};
 use dmplab_client::tour::{self, queries::QueryRow, robots::RobotRow};
 use dmplab_common::SessionArgs;
 
@@ -99,4 +100,85 @@ pub fn print_coaching(r: &dmplab_client::tour::coaching::CoachingRow) {
         r.examples_before, r.examples_after, r.version, r.height, r.weight, r.other_weight
     );
     println!();
+}
+
+/// The demo table of `dmplab up --physics mujoco`: every figure from what the world measured
+/// (the reports' `tracking` and `measured_*` fields). tests/physics/test_up_physics.py parses
+/// these rows: keep the measured column's wording in step with it.
+pub fn print_physics(rows: &[PhysicsRow]) {
+    println!(
+        "{:<8} {:<14} {:<26} {:<9} {:>17}  measured in MuJoCo (dmplab-sim, lockstep)",
+        "robot", "task", "query", "status", "tracking rms/max"
+    );
+    for r in rows {
+        let tracking = r.tracking.as_ref().map_or("-".to_string(), |t| {
+            format!("{:.2}/{:.2} mrad", t.rms * 1e3, t.worst * 1e3)
+        });
+        let measured = match &r.measured {
+            Measured::Reach { cartesian_error } => {
+                format!("hand {:.2} mm from the target", cartesian_error * 1e3)
+            }
+            Measured::Throw { landing, miss } => format!(
+                "ball landed at ({:.3}, {:.3}, {:.3}) m, miss {:.2} cm at the target's height",
+                landing[0],
+                landing[1],
+                landing[2],
+                miss * 100.0
+            ),
+            Measured::Strikes {
+                count,
+                worst,
+                mean,
+                cymbal_height,
+            } => format!(
+                "{count} strikes, worst {:.3} mm (mean {:.3} mm) from the cymbal height {cymbal_height:.4} m",
+                worst * 1e3,
+                mean * 1e3
+            ),
+            Measured::Object {
+                hand_distance,
+                moved,
+            } => format!(
+                "hand {:.2} mm from the moved object (object {:.2} mm from where it was moved)",
+                hand_distance * 1e3,
+                moved * 1e3
+            ),
+            Measured::Missing(what) => format!("no {what} in the report"),
+        };
+        println!(
+            "{:<8} {:<14} {:<26} {:<9} {:>17}  {measured}",
+            r.robot, r.task, r.query, r.status, tracking
+        );
+    }
+    println!();
+}
+
+/// Why `dmplab up --physics` runs no coaching episode.
+pub fn print_no_coaching() {
+    println!(
+        "coaching: not run on physics (the simulated teacher streams in wall time, 4x faster than real time, while a lockstep world's time follows the agent; run `dmplab up` without --physics for the episode)"
+    );
+    println!();
+}
+
+/// Simulated seconds (the sum of the worlds' clocks, each from 0, its settling included) over
+/// wall seconds: since `dmplab up` started (`total`) and since the agents were up (`demo`).
+pub fn print_real_time_factor(
+    clocks: &[(&'static str, f64)],
+    total: std::time::Duration,
+    demo: std::time::Duration,
+) {
+    let simulated: f64 = clocks.iter().map(|(_, t)| t).sum();
+    let each: Vec<String> = clocks
+        .iter()
+        .map(|(w, t)| format!("{w} {t:.3} s"))
+        .collect();
+    println!(
+        "real-time factor: {simulated:.3} simulated s ({}) in {:.3} wall s since dmplab up started: {:.3} (tours alone: {:.3} wall s, {:.3})",
+        each.join(", "),
+        total.as_secs_f64(),
+        simulated / total.as_secs_f64(),
+        demo.as_secs_f64(),
+        simulated / demo.as_secs_f64()
+    );
 }

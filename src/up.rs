@@ -3,7 +3,13 @@
 //! on a local data directory, the generalizer, the coach and the three robot agents (arm, hoap,
 //! humanoid); seed libraries on first start; the tour (`dmplab tour`) over Zenoh and one
 //! coaching episode, their results shown; then it keeps serving until Ctrl-C.
+//!
+//! With `--physics mujoco` the robots are the MuJoCo lab's (`crate::physics`): the simulator
+//! starts as a child process, the agents drive it on the `ros2` backend in lockstep, and the
+//! robot tour is the physics tour (`dmplab_client::tour::physics`) with its table measured in
+//! physics; the coaching episode does not run (see `print_no_coaching`).
 
+use crate::physics::{self, PhysicsArgs, SimCommand, Simulator};
 use crate::serve::{agent_config, default_data_dir, default_instance, wait_for_ctrl_c};
 use crate::tasks::print_seeded;
 use crate::tour::{self, Part};
@@ -36,9 +42,14 @@ pub struct UpArgs {
     /// Bounds on validating a received policy, the same for the three robot agents.
     #[command(flatten)]
     pub validation: ValidationBounds,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
 }
 
 pub async fn run(mut args: UpArgs) -> Result<()> {
+    let started = Instant::now();
+    // Before anything starts: a missing simulator fails at once.
+    let sim = args.physics.sim_command()?;
     let agent_configs = dmplab_agents::RobotKind::ALL
         .into_iter()
         .map(|kind| agent_config(kind, kind.name(), &args.limits, &args.validation))
@@ -82,6 +93,12 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
         },
     )
     .await?;
+    if let Some(sim) = sim {
+        let result = run_physics(&args, &session, &listening, sim, started).await;
+        drop((_library, _generalizer, _coach));
+        session.close().await.map_err(|e| anyhow::anyhow!("{e}"))?;
+        return result;
+    }
     let mut agents = Vec::new();
     for config in agent_configs {
         agents.push(dmplab_agents::serve(session.clone(), config).await?);
@@ -120,6 +137,86 @@ pub async fn run(mut args: UpArgs) -> Result<()> {
     }
     drop((_library, _generalizer, _coach));
     session.close().await.map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// `dmplab up --physics`: the simulator started on the scenes in `<data>/physics` (while the
+/// libraries are seeded), the agents on it, the paper's queries and the physics tour, its
+/// table; then serving until Ctrl-C unless `--exit-after-demo`. The simulator is watched
+/// throughout and killed on every way out (its [`Simulator`] dropped).
+async fn run_physics(
+    args: &UpArgs,
+    session: &zenoh::Session,
+    listening: &[String],
+    sim: SimCommand,
+    started: Instant,
+) -> Result<()> {
+    let dir = args.data.join("physics");
+    physics::write_scenes(&dir)?;
+    let connect = listening
+        .first()
+        .map(|e| connect_to(e))
+        .context("dmplab up listens on no endpoint the simulator could connect to")?;
+    let mut simulator = Simulator::spawn(&sim, &dir, &connect)?;
+    eprintln!(
+        "dmplab up: MuJoCo lab `{}` starting on the scenes in {} (log {})",
+        sim.text,
+        dir.display(),
+        simulator.log().display()
+    );
+    let client = Client::new(session.clone());
+    let seeding = async {
+        let seeded = seed::seed_missing(&client).await?;
+        print_seeded(&seeded);
+        anyhow::Ok(())
+    };
+    let ready = async {
+        let timeout = args.physics.sim_timeout;
+        simulator
+            .wait_ready(timeout)
+            .await
+            .map_err(anyhow::Error::from)
+    };
+    tokio::select! {
+        r = async { tokio::try_join!(seeding, ready) } => { r?; }
+        r = physics::interrupted() => { r?; anyhow::bail!("interrupted"); }
+    }
+    let demo = async {
+        let agents = physics::serve_agents(session, &dir, &args.limits, &args.validation).await?;
+        let demo_started = Instant::now();
+        let mut worlds =
+            tokio::task::block_in_place(|| dmplab_client::tour::physics::Worlds::open(session))?;
+        let result = async {
+            tour::run(session, &client, Part::Queries).await?;
+            let rows = dmplab_client::tour::physics::run(session, &client, &mut worlds).await?;
+            tour::print_physics(&rows);
+            tour::print_no_coaching();
+            let clocks = worlds.clocks(std::time::Duration::from_secs(5)).await?;
+            tour::print_real_time_factor(&clocks, started.elapsed(), demo_started.elapsed());
+            dmplab_client::tour::physics::check(&rows)
+        }
+        .await;
+        anyhow::Ok((agents, worlds, result))
+    };
+    let (agents, _worlds, result) = tokio::select! {
+        r = demo => r?,
+        e = simulator.died() => return Err(e.into()),
+        r = physics::interrupted() => { r?; anyhow::bail!("interrupted"); }
+    };
+    let result = match result {
+        Ok(()) if !args.exit_after_tour => {
+            eprintln!("serving on the MuJoCo lab; try `dmplab tasks -e {connect}` (Ctrl-C stops)");
+            tokio::select! {
+                e = simulator.died() => Err(e.into()),
+                r = physics::interrupted() => r,
+            }
+        }
+        r => r,
+    };
+    for agent in agents {
+        agent.stop();
+    }
+    drop(simulator);
+    result
 }
 
 /// The endpoint a client on this machine connects to for a listen endpoint: an unspecified

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import subprocess
 import sys
 import threading
@@ -21,23 +20,10 @@ import zenoh
 
 from dmplab_sim.node import Node, session_config
 from dmplab_sim.server import EMPTY, ODOMETRY, POINT_STAMPED, POSE_STAMPED
-from physics_common import CYMBAL_HEIGHT, wait_for
+from physics_common import CYMBAL_HEIGHT, dmplab_bin, free_port, wait_for
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOTS = ("arm", "hoap", "humanoid")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def dmplab_bin() -> Path:
-    override = os.environ.get("DMPLAB_BIN")
-    if override:
-        return Path(override)
-    raise RuntimeError("set DMPLAB_BIN to the release dmplab binary (cargo build --release)")
 
 
 class Lab:

@@ -4,7 +4,10 @@ name `conftest` is sim/tests' conftest."""
 
 from __future__ import annotations
 
+import os
+import socket
 import time
+from pathlib import Path
 
 #: The drumming test's cymbal height (drumming frame): between the library's stored heights.
 CYMBAL_HEIGHT = -0.0795
@@ -18,3 +21,16 @@ def wait_for(condition, timeout: float, what: str):
             return value
         time.sleep(0.005)
     raise AssertionError(f"timed out waiting for {what}")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def dmplab_bin() -> Path:
+    override = os.environ.get("DMPLAB_BIN")
+    if override:
+        return Path(override)
+    raise RuntimeError("set DMPLAB_BIN to the release dmplab binary (cargo build --release)")

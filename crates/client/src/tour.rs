@@ -7,10 +7,13 @@
 //! - [`robots`]: the robot tasks: requests sent to each robot's execute key, executed by the robot agents, their
 //!   execution reports collected (the humanoid reaches for an object that moves while its
 //!   vision streams estimates).
+//! - [`physics`]: the robot tour's parts on the MuJoCo lab (`dmplab up --physics mujoco`),
+//!   each row what the world measured (tracking, landing and miss, strikes, hand to object).
 //! - [`coaching`]: a coaching episode (`dmplab up` only): a simulated teacher drums at a new
 //!   height, the humanoid executes the estimate, stop stores it, a query at that height uses it.
 
 pub mod coaching;
+pub mod physics;
 pub mod queries;
 pub mod robots;
 

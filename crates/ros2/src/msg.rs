@@ -5,7 +5,8 @@
 //! [`TypeDef`] mirrors the same declaration and yields its RIHS01 hash.
 //!
 //! - `builtin_interfaces`: [`Time`], [`Duration`]
-//! - `std_msgs`: [`Header`], [`Float64MultiArray`], [`MultiArrayLayout`], [`MultiArrayDimension`]
+//! - `std_msgs`: [`Header`], [`Float64MultiArray`], [`MultiArrayLayout`], [`MultiArrayDimension`],
+//!   [`Empty`] (a simulator's `world/reset`)
 //! - `sensor_msgs`: [`JointState`]
 //! - `trajectory_msgs`: [`JointTrajectory`], [`JointTrajectoryPoint`]
 //! - `geometry_msgs`: [`Point`], [`PointStamped`], [`Pose`], [`PoseStamped`], [`Quaternion`],
@@ -553,6 +554,22 @@ impl Message for Clock {
     const DEF: &'static TypeDef = &CLOCK;
 }
 
+/// `std_msgs/msg/Empty`: no content. The IDL gives an empty structure one `uint8` member
+/// (`structure_needs_at_least_one_member`), which is what goes on the wire and into the hash.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Empty {
+    pub structure_needs_at_least_one_member: u8,
+}
+
+pub static EMPTY: TypeDef = TypeDef {
+    name: "std_msgs/msg/Empty",
+    fields: &[field("structure_needs_at_least_one_member", Element::Uint8)],
+};
+
+impl Message for Empty {
+    const DEF: &'static TypeDef = &EMPTY;
+}
+
 /// Every type of this module, for tables and cross-checks.
 pub static ALL: &[&TypeDef] = &[
     &TIME,
@@ -575,6 +592,7 @@ pub static ALL: &[&TypeDef] = &[
     &TWIST_WITH_COVARIANCE,
     &ODOMETRY,
     &CLOCK,
+    &EMPTY,
 ];
 
 #[cfg(test)]
@@ -653,6 +671,10 @@ mod tests {
             (
                 &CLOCK,
                 "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
+            ),
+            (
+                &EMPTY,
+                "RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312",
             ),
         ];
         for (def, hash) in expected {

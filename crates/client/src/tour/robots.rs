@@ -47,7 +47,11 @@ pub fn in_between(queries: &[&[f64]], count: usize) -> Vec<Vec<f64>> {
 }
 
 /// [`in_between`] of the examples `task` holds in the library.
-async fn in_between_stored(client: &Client, task: &str, count: usize) -> Result<Vec<Vec<f64>>> {
+pub(super) async fn in_between_stored(
+    client: &Client,
+    task: &str,
+    count: usize,
+) -> Result<Vec<Vec<f64>>> {
     let snapshot = client
         .snapshot(task)
         .await
@@ -65,12 +69,12 @@ async fn in_between_stored(client: &Client, task: &str, count: usize) -> Result<
     Ok(between)
 }
 
-fn fmt_query(q: &[f64]) -> String {
+pub(super) fn fmt_query(q: &[f64]) -> String {
     let parts: Vec<String> = q.iter().map(|v| format!("{v:.3}")).collect();
     format!("({})", parts.join(", "))
 }
 
-fn status_name(r: &v1::ExecutionReport) -> String {
+pub(super) fn status_name(r: &v1::ExecutionReport) -> String {
     ExecutionStatus::try_from(r.status)
         .map(|s| {
             s.as_str_name()
@@ -81,7 +85,7 @@ fn status_name(r: &v1::ExecutionReport) -> String {
 }
 
 /// Sends one request to `robot`'s execute key and waits for its execution report.
-async fn execute(
+pub(super) async fn execute(
     client: &Client,
     reports: &ReportCollector,
     robot: &str,

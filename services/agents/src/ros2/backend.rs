@@ -153,15 +153,26 @@ impl Ros2Backend {
             strike: ros_name(&world_subs.strike),
             object: ros_name(&world_subs.object),
         };
+        // In lockstep the world steps only on a command it received: one dropped under
+        // congestion (Zenoh drops keep-last samples when its queue is full) would freeze it
+        // until --ros-state-timeout. Keep-all makes the publisher block instead (rmw_zenoh's
+        // rule: reliable + keep-all = congestion control Block), for the commands and the
+        // gripper; free-running, the next command supersedes a lost one.
+        let commands_qos = if args.lockstep {
+            Qos {
+                history: dmplab_ros2::qos::History::KeepAll,
+                ..Qos::default()
+            }
+        } else {
+            Qos::default()
+        };
         let gripper =
-            node.publisher::<msg::Float64MultiArray>(&args.gripper_topic, Qos::default())?;
+            node.publisher::<msg::Float64MultiArray>(&args.gripper_topic, commands_qos)?;
         let planned = node.publisher::<JointTrajectory>(&args.planned_topic, Qos::default())?;
         let commanded = node.publisher::<msg::JointState>(&args.commanded_topic, Qos::default())?;
         let (command, controller) = match args.mode {
             Mode::Stream => (
-                Some(
-                    node.publisher::<msg::Float64MultiArray>(&args.command_topic, Qos::default())?,
-                ),
+                Some(node.publisher::<msg::Float64MultiArray>(&args.command_topic, commands_qos)?),
                 None,
             ),
             Mode::Trajectory => (
