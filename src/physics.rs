@@ -51,10 +51,11 @@ pub struct PhysicsArgs {
     /// The simulator's command, split on whitespace (e.g. `python3 -m dmplab_sim.cli`);
     /// `run --lockstep ...` is appended. Default: $DMPLAB_SIM_COMMAND, else `dmplab-sim` on
     /// PATH.
-    #[arg(long, value_name = "COMMAND")]
+    #[arg(long, value_name = "COMMAND", requires = "physics")]
     pub sim_command: Option<String>,
     /// How long the simulator may take to bring its worlds up (wall seconds).
-    #[arg(long, value_name = "SECONDS", default_value = "60", value_parser = seconds)]
+    #[arg(long, value_name = "SECONDS", default_value = "60", value_parser = seconds,
+          requires = "physics")]
     pub sim_timeout: Duration,
 }
 
@@ -374,6 +375,29 @@ mod tests {
             "{c:?}"
         );
         assert_eq!(c.args, ["-m", "dmplab_sim.cli"]);
+    }
+
+    /// The simulator's flags mean nothing without `--physics`: refused, not ignored.
+    #[test]
+    fn the_sim_flags_need_physics() {
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            physics: PhysicsArgs,
+        }
+        for flags in [["--sim-command", "dmplab-sim"], ["--sim-timeout", "5"]] {
+            let e = Cli::try_parse_from(["up", flags[0], flags[1]])
+                .err()
+                .expect("refused");
+            assert_eq!(
+                e.kind(),
+                clap::error::ErrorKind::MissingRequiredArgument,
+                "{e}"
+            );
+            let ok = Cli::try_parse_from(["up", "--physics", "mujoco", flags[0], flags[1]]);
+            assert!(ok.is_ok());
+        }
     }
 
     /// The agents' options are what tests/physics passes on the command line.

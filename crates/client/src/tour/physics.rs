@@ -89,6 +89,11 @@ impl Worlds {
     /// Nodes `dmplab_tour` in `/arm`, `/hoap`, `/humanoid` on `session` (blocking declarations:
     /// call from a multi-threaded runtime).
     pub fn open(session: &zenoh::Session) -> Result<Self> {
+        // Keep-all: Zenoh blocks rather than drops a reset or a move when its queue is full.
+        let inputs = Qos {
+            history: dmplab_ros2::qos::History::KeepAll,
+            ..Qos::default()
+        };
         let nodes = WORLDS
             .into_iter()
             .map(|name| {
@@ -98,8 +103,8 @@ impl Worlds {
                 )?;
                 Ok(World {
                     name,
-                    reset: node.publisher("world/reset", Qos::default())?,
-                    mover: node.publisher("world/move_object", Qos::default())?,
+                    reset: node.publisher("world/reset", inputs)?,
+                    mover: node.publisher("world/move_object", inputs)?,
                     object: node.subscriber("world/object", Qos::default())?,
                     clock: node.subscriber("clock", Qos::default())?,
                     states: node.subscriber("joint_states", Qos::default())?,
