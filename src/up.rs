@@ -158,7 +158,9 @@ async fn run_physics(
         .context("dmplab up listens on no endpoint the simulator could connect to")?;
     let mut simulator = Simulator::spawn(&sim, &dir, &connect)?;
     eprintln!(
-        "dmplab up: MuJoCo lab `{}` starting on the scenes in {} (log {})",
+        "dmplab up: Zenoh peer listening on {}, library at {}; MuJoCo lab `{}` starting on the scenes in {} (log {})",
+        listening.join(", "),
+        args.data.display(),
         sim.text,
         dir.display(),
         simulator.log().display()
