@@ -40,6 +40,11 @@ root=${ROOT:-}
 prefix=${DMPLAB_USER_PREFIX:-dmplab-}
 target=${CARGO_TARGET_DIR:-$HOME/.cache/dmplab-target}
 zenohd_root=$HOME/.cache/dmplab-zenohd
+# The transports the router config (deploy/zenohd/router.json5) uses, and nothing else: TCP and
+# TLS links and usrpwd authentication (access control is in zenoh's core). Without QUIC,
+# WebSocket, UDP, Unix sockets, compression and public-key auth the router has less to attack
+# and builds in about three quarters of the crates. For those, build zenohd with its defaults.
+zenohd_features=zenoh/transport_tcp,zenoh/transport_tls,zenoh/auth_usrpwd
 
 say() { echo "install: $*"; }
 die() {
@@ -148,7 +153,8 @@ units=()
 if [ $router -eq 1 ]; then
   if ! { [ -x "$zenohd_root/bin/zenohd" ] &&
     "$zenohd_root/bin/zenohd" --version 2>/dev/null | grep -q 'zenohd v1\.10\.2'; }; then
-    cargo install zenohd --version 1.10.2 --locked --root "$zenohd_root"
+    cargo install zenohd --version 1.10.2 --locked --root "$zenohd_root" \
+    --no-default-features --features "$zenohd_features"
   fi
   install -m 755 "$zenohd_root/bin/zenohd" "$root/usr/local/bin/zenohd"
   group=$(user router)

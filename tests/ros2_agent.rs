@@ -60,6 +60,9 @@ struct Seen {
 struct FakeRobot {
     seen: Arc<Mutex<Seen>>,
     publishing: Arc<AtomicBool>,
+    /// Whether received commands and trajectories move the joints (false: a robot whose
+    /// controller does not act, e.g. stuck or in a fault state; it still records them).
+    following: Arc<AtomicBool>,
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
     endpoint: String,
@@ -75,6 +78,16 @@ impl FakeRobot {
         published: Vec<String>,
         start: Vec<f64>,
     ) -> Self {
+        Self::start_with(domain, controller, published, start, Controllers::Both).await
+    }
+
+    async fn start_with(
+        domain: u32,
+        controller: Vec<String>,
+        published: Vec<String>,
+        start: Vec<f64>,
+        controllers: Controllers,
+    ) -> Self {
         let endpoint = endpoint(port());
         let session = open(std::slice::from_ref(&endpoint), &[]).await;
         let seen = Arc::new(Mutex::new(Seen {
@@ -82,29 +95,31 @@ impl FakeRobot {
             ..Default::default()
         }));
         let publishing = Arc::new(AtomicBool::new(true));
+        let following = Arc::new(AtomicBool::new(true));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
-            let (session, seen, publishing, stop) = (
-                session.clone(),
-                seen.clone(),
-                publishing.clone(),
-                stop.clone(),
-            );
+            let flags = Flags {
+                publishing: publishing.clone(),
+                following: following.clone(),
+                stop: stop.clone(),
+            };
+            let (session, seen) = (session.clone(), seen.clone());
             std::thread::spawn(move || {
                 run_robot(
                     &session,
                     domain,
                     &controller,
                     &published,
+                    controllers,
                     &seen,
-                    &publishing,
-                    &stop,
+                    &flags,
                 )
             })
         };
         Self {
             seen,
             publishing,
+            following,
             stop,
             thread: Some(thread),
             endpoint,
@@ -126,15 +141,32 @@ impl Drop for FakeRobot {
     }
 }
 
+/// Which command topics the fake robot's controllers subscribe to.
+#[derive(Clone, Copy, PartialEq)]
+enum Controllers {
+    /// forward_position_controller and joint_trajectory_controller (every mode works).
+    Both,
+    /// Neither: a robot whose controllers are not active publishes only its state.
+    None,
+}
+
+/// The fake robot's switches, shared with its test.
+struct Flags {
+    publishing: Arc<AtomicBool>,
+    following: Arc<AtomicBool>,
+    stop: Arc<AtomicBool>,
+}
+
 fn run_robot(
     session: &Session,
     domain: u32,
     controller: &[String],
     published: &[String],
+    controllers: Controllers,
     seen: &Mutex<Seen>,
-    publishing: &AtomicBool,
-    stop: &AtomicBool,
+    flags: &Flags,
 ) {
+    let (publishing, following, stop) = (&*flags.publishing, &*flags.following, &*flags.stop);
     let options = NodeOptions {
         domain_id: domain,
         ..NodeOptions::new(NAMESPACE, "controller_manager")
@@ -144,11 +176,18 @@ fn run_robot(
         .publisher::<msg::JointState>("joint_states", Qos::default())
         .unwrap();
     let deep = Qos::keep_last(10_000);
+    let (command_topic, trajectory_topic) = match controllers {
+        Controllers::Both => (
+            "forward_position_controller/commands",
+            "joint_trajectory_controller/joint_trajectory",
+        ),
+        Controllers::None => ("inactive/commands", "inactive/joint_trajectory"),
+    };
     let commands = node
-        .subscriber::<Float64MultiArray>("forward_position_controller/commands", deep)
+        .subscriber::<Float64MultiArray>(command_topic, deep)
         .unwrap();
     let trajectories = node
-        .subscriber::<JointTrajectory>("joint_trajectory_controller/joint_trajectory", deep)
+        .subscriber::<JointTrajectory>(trajectory_topic, deep)
         .unwrap();
     let planned = node
         .subscriber::<JointTrajectory>("dmplab/planned_trajectory", deep)
@@ -162,8 +201,10 @@ fn run_robot(
             let mut s = seen.lock().unwrap();
             while let Ok(Some(r)) = commands.try_recv() {
                 let r = r.expect("a valid command");
-                for (name, &p) in controller.iter().zip(&r.message.data) {
-                    s.position.insert(name.clone(), p);
+                if following.load(Ordering::Relaxed) {
+                    for (name, &p) in controller.iter().zip(&r.message.data) {
+                        s.position.insert(name.clone(), p);
+                    }
                 }
                 s.commands.push((r.attachment, r.message.data));
             }
@@ -181,7 +222,10 @@ fn run_robot(
                 r.expect("a valid commanded state");
                 s.commanded += 1;
             }
-            if let Some((t0, t)) = &active {
+            if let Some((t0, t)) = active
+                .as_ref()
+                .filter(|_| following.load(Ordering::Relaxed))
+            {
                 let now = now_ns();
                 let reached = t
                     .points
@@ -316,12 +360,13 @@ fn assert_close(a: &[f64], b: &[f64], tol: f64, what: &str) {
 }
 
 /// Test flags: the fake robot tracks exactly, so the report may wait for the state that equals
-/// the last command (settle tolerance 1e-12); states may be up to 0.5 s old on a loaded CI
-/// machine (the stale-state test runs with the 50 ms default).
+/// the last command (settle tolerance 1e-12, for up to 5 s: on a loaded machine the last
+/// replacing trajectory can reach the robot seconds late); states may be up to 0.5 s old (the
+/// stale-state test runs with the 50 ms default).
 fn test_args(mode: Mode, domain: u32) -> Ros2Args {
     Ros2Args {
         settle_tolerance: 1e-12,
-        settle_timeout: Duration::from_secs(2),
+        settle_timeout: Duration::from_secs(5),
         max_state_age: Duration::from_millis(500),
         domain,
         ..Ros2Args::new(NAMESPACE, mode)
@@ -338,8 +383,8 @@ async fn throw_policy(lab: &Lab, id: &str) -> v1::Policy {
 
 /// Stream mode: the throw runs on the robot through the forward command controller; the
 /// report is COMPLETED with the final joints of the offline execution to 1e-9 rad; every
-/// command the robot got is the offline execution's command of some tick, in order, the last
-/// one the final; the gripper (not a model joint) is held where it was; the planned rollout
+/// command the robot got is the offline execution's command of some tick, in order, with
+/// rising sequence numbers, the last one the final; the gripper (not a model joint) is held where it was; the planned rollout
 /// and the commanded set-points are on the robot's dmplab topics.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn stream_mode_completes_with_the_offline_rollouts_final_joints() {
@@ -371,12 +416,16 @@ async fn stream_mode_completes_with_the_offline_rollouts_final_joints() {
     let seen = robot.seen();
     assert!(!seen.commands.is_empty());
     let mut k = 0;
+    let mut sequence = 0;
     for (i, (a, c)) in seen.commands.iter().enumerate() {
-        assert_eq!(
-            a.sequence_number,
-            i as i64 + 1,
-            "sequence numbers rise by one"
+        // Stream commands are best effort (rmw_zenoh drops them under congestion, as the
+        // next one supersedes them): the numbers rise, by one unless a command was dropped.
+        assert!(
+            a.sequence_number > sequence,
+            "sequence numbers rise: {} after {sequence}",
+            a.sequence_number
         );
+        sequence = a.sequence_number;
         assert_eq!(c.len(), 8, "one value per controller joint");
         assert_eq!(c[7], 0.25, "the gripper is held");
         let found = offline[k..]
@@ -614,6 +663,9 @@ async fn a_stale_joint_state_aborts_the_execution() {
         "{}",
         r.message
     );
+    // A set-point the publisher thread sent before the abort may land after the report; let
+    // those arrive, then no more may come.
+    tokio::time::sleep(Duration::from_millis(100)).await;
     let after = robot.seen().commands.len();
     tokio::time::sleep(Duration::from_millis(300)).await;
     assert_eq!(
@@ -668,5 +720,75 @@ async fn a_missing_joint_or_state_is_an_error_at_start() {
     assert!(
         silent.seen().commands.is_empty(),
         "no command without a state"
+    );
+}
+
+/// A robot whose controllers are not active publishes its state but subscribes to no command
+/// topic: the backend refuses to start in either mode, naming the topic it would command, so
+/// no execution is sent into the void.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_robot_without_an_active_controller_is_an_error_at_start() {
+    let lab = lab("ros2-no-controller", &[]).await;
+    let (map, controller) = arm_map();
+    let mut start = RobotKind::Arm.kinematics().home();
+    start.push(0.0);
+    let robot =
+        FakeRobot::start_with(16, controller.clone(), controller, start, Controllers::None).await;
+    for (mode, topic) in [
+        (Mode::Stream, "/pa10/forward_position_controller/commands"),
+        (
+            Mode::Trajectory,
+            "/pa10/joint_trajectory_controller/joint_trajectory",
+        ),
+    ] {
+        let args = Ros2Args {
+            state_timeout: Duration::from_secs(1),
+            domain: 16,
+            ..Ros2Args::new(NAMESPACE, mode)
+        };
+        match ros2_agent(&lab, &robot, RobotKind::Arm, "arm-idle", args, map.clone()).await {
+            Err(Ros2Error::NoController { topic: t, .. }) => assert_eq!(t, topic),
+            Err(e) => panic!("{mode:?}: {e}"),
+            Ok(_) => panic!("{mode:?}: an agent started with no controller listening"),
+        }
+    }
+}
+
+/// A robot that receives every command but does not move (its controller does not act): once
+/// the settle time is up the joints are far beyond the reach tolerance from the last command,
+/// so the report is ABORTED naming the joint and the offset, not COMPLETED.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_robot_that_does_not_follow_ends_the_execution_aborted() {
+    let lab = lab("ros2-stuck", &[seed::arm_throw]).await;
+    let (map, controller) = arm_map();
+    let mut start = RobotKind::Arm.kinematics().home();
+    start.push(0.25);
+    let robot = FakeRobot::start(17, controller.clone(), controller, start).await;
+    robot.following.store(false, Ordering::Relaxed);
+    let (_agent, _s) = ros2_agent(
+        &lab,
+        &robot,
+        RobotKind::Arm,
+        "arm-stuck",
+        Ros2Args {
+            settle_timeout: Duration::from_millis(300),
+            ..test_args(Mode::Stream, 17)
+        },
+        map,
+    )
+    .await
+    .unwrap();
+    let p = throw_policy(&lab, "stuck-1").await;
+    let r = execute(&lab, "arm-stuck", &p).await;
+    assert_eq!(status(&r), ExecutionStatus::Aborted, "{}", r.message);
+    assert!(
+        r.message.contains("did not reach the last command")
+            && r.message.contains("reach tolerance 0.05 rad"),
+        "{}",
+        r.message
+    );
+    assert!(
+        !robot.seen().commands.is_empty(),
+        "the robot received the commands"
     );
 }

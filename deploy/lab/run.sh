@@ -39,6 +39,11 @@ deploy=$(dirname "$here")
 target=${CARGO_TARGET_DIR:-$HOME/.cache/dmplab-target}
 dmplab=${DMPLAB_BIN:-$target/release/dmplab}
 zenohd_root=$HOME/.cache/dmplab-zenohd
+# The transports the router config (deploy/zenohd/router.json5) uses, and nothing else: TCP and
+# TLS links and usrpwd authentication (access control is in zenoh's core). Without QUIC,
+# WebSocket, UDP, Unix sockets, compression and public-key auth the router has less to attack
+# and builds in about three quarters of the crates. For those, build zenohd with its defaults.
+zenohd_features=zenoh/transport_tcp,zenoh/transport_tls,zenoh/auth_usrpwd
 zenohd=$zenohd_root/bin/zenohd
 probe=$target/release/dmplab-lab-probe
 
@@ -72,7 +77,8 @@ done
 # --- tools ------------------------------------------------------------------------------------
 if ! { [ -x "$zenohd" ] && "$zenohd" --version 2>/dev/null | grep -q 'zenohd v1\.10\.2'; }; then
   say "installing zenohd 1.10.2 into $zenohd_root"
-  cargo install zenohd --version 1.10.2 --locked --root "$zenohd_root" || die "cargo install zenohd"
+  cargo install zenohd --version 1.10.2 --locked --root "$zenohd_root" \
+    --no-default-features --features "$zenohd_features" || die "cargo install zenohd"
 fi
 say "building the probe (deploy/lab/probe)"
 CARGO_TARGET_DIR=$target cargo build --quiet --release --locked \

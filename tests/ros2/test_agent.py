@@ -198,9 +198,13 @@ def check_tokens(robot: FakeRobot, tokens: dict[str, str], jazzy) -> str:
             "strike": "geometry_msgs/msg/PointStamped",
             "object": "geometry_msgs/msg/PoseStamped",
         }.get(t.topic.rsplit("/", 1)[-1], JOINT_TRAJECTORY)
+        # One-shot messages (trajectories, the gripper's release) are keep-all, so rmw_zenoh
+        # blocks rather than drops them; streams and subscriptions keep the last 10.
+        once = t.kind == "MP" and (interface == JOINT_TRAJECTORY or "gripper" in t.topic)
+        qos = wire.qos_chunk(history=wire.KEEP_ALL if once else wire.KEEP_LAST, depth=10)
         assert key == wire.endpoint_token(
             0, node.zid, node.node_id, t.entity_id, t.kind, NAMESPACE, NODE, t.topic,
-            interface, jazzy.hash_rihs01(interface), wire.qos_chunk(depth=10),
+            interface, jazzy.hash_rihs01(interface), qos,
         ), key
     return node.zid
 

@@ -77,6 +77,18 @@ impl Qos {
         }
     }
 
+    /// Reliable, volatile, keep all (`rclcpp::QoS(rclcpp::KeepAll())`, whose depth rmw_zenoh
+    /// ignores; this keeps 10 so the token reads like rclcpp's): the one profile rmw_zenoh
+    /// publishes with congestion control BLOCK, so Zenoh never drops a sample of it. For
+    /// one-shot messages whose loss is an action not taken (a whole trajectory, a gripper
+    /// release), not for streams whose next sample supersedes the last.
+    pub fn keep_all() -> Self {
+        Self {
+            history: History::KeepAll,
+            ..Self::keep_last(10)
+        }
+    }
+
     /// rmw_zenoh's own defaults: every component of the token chunk empty.
     pub fn rmw_zenoh_default() -> Self {
         Self::keep_last(DEFAULT_DEPTH)
@@ -242,6 +254,8 @@ mod tests {
         assert_eq!(Qos::keep_last(10).to_token_chunk(), "::,10:,:,:,,");
         assert_eq!(Qos::keep_last(7).to_token_chunk(), "::,7:,:,:,,");
         assert_eq!(Qos::rmw_zenoh_default().to_token_chunk(), "::,:,:,:,,");
+        // KEEP_ALL is history 2 in rmw/types.h.
+        assert_eq!(Qos::keep_all().to_token_chunk(), "::2,10:,:,:,,");
     }
 
     #[test]

@@ -55,6 +55,13 @@ pub enum Ros2Error {
         waited: Duration,
         problem: String,
     },
+    /// Nothing subscribes to the command topic: the controller the mode drives
+    /// (forward_position_controller or joint_trajectory_controller) is not active, or listens
+    /// elsewhere. Commands sent now would be lost while the robot reports its state.
+    #[error(
+        "nothing subscribes to {topic} within {waited:?} (is the controller active and listening there?)"
+    )]
+    NoController { topic: String, waited: Duration },
     #[error("starting a backend thread: {0}")]
     Thread(#[from] std::io::Error),
     #[error("--ros-lockstep needs --ros-mode stream (a lockstep world steps on each command)")]
@@ -70,6 +77,14 @@ fn ros_name<M: dmplab_ros2::Message>(s: &dmplab_ros2::Subscriber<M>) -> String {
         .map_or_else(|| s.key_expr().to_string(), |t| t.topic.clone())
 }
 
+/// The ROS name of a publisher's topic, like [`ros_name`].
+fn publisher_name<M: dmplab_ros2::Message>(p: &dmplab_ros2::Publisher<M>) -> String {
+    p.token()
+        .topic
+        .as_ref()
+        .map_or_else(|| p.key_expr().to_string(), |t| t.topic.clone())
+}
+
 /// A robot running ros2_control on rmw_zenoh, commanded in `stream` or `trajectory` mode.
 pub struct Ros2Backend {
     mode: Mode,
@@ -78,6 +93,9 @@ pub struct Ros2Backend {
     max_age: Duration,
     settle_tolerance: f64,
     settle_timeout: Duration,
+    reach_tolerance: f64,
+    /// The model's joint names, for messages.
+    joint_names: Vec<String>,
     state_topic: String,
     shared: Arc<Shared>,
     outbox: Arc<Outbox>,
@@ -153,9 +171,13 @@ impl Ros2Backend {
             strike: ros_name(&world_subs.strike),
             object: ros_name(&world_subs.object),
         };
-        let gripper =
-            node.publisher::<msg::Float64MultiArray>(&args.gripper_topic, Qos::default())?;
-        let planned = node.publisher::<JointTrajectory>(&args.planned_topic, Qos::default())?;
+        // One-shot messages (a release, a whole rollout) are published keep-all: rmw_zenoh
+        // then blocks rather than drops under congestion, on the publisher and planner threads,
+        // never the servo's. Streams (set-points, commanded states) are superseded by their
+        // next sample and stay keep-last.
+        let once = Qos::keep_all();
+        let gripper = node.publisher::<msg::Float64MultiArray>(&args.gripper_topic, once)?;
+        let planned = node.publisher::<JointTrajectory>(&args.planned_topic, once)?;
         let commanded = node.publisher::<msg::JointState>(&args.commanded_topic, Qos::default())?;
         let (command, controller) = match args.mode {
             Mode::Stream => (
@@ -166,7 +188,7 @@ impl Ros2Backend {
             ),
             Mode::Trajectory => (
                 None,
-                Some(node.publisher::<JointTrajectory>(&args.trajectory_topic, Qos::default())?),
+                Some(node.publisher::<JointTrajectory>(&args.trajectory_topic, once)?),
             ),
         };
 
@@ -220,6 +242,32 @@ impl Ros2Backend {
                     Err(problem) => seen = Some((r.message.name.clone(), problem)),
                 },
             }
+        }
+
+        // The controller must listen before anything is commanded: a command published before
+        // Zenoh matched its subscriber is lost, and a lost JointTrajectory is a whole execution
+        // the robot never makes. Bounded by what is left of the state timeout.
+        let listening = |p: &dyn Fn() -> Result<bool, NodeError>| -> Result<bool, Ros2Error> {
+            loop {
+                if p()? {
+                    return Ok(true);
+                }
+                if Instant::now() >= deadline {
+                    return Ok(false);
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        };
+        let (topic, matched) = match (&command, &controller) {
+            (Some(c), _) => (publisher_name(c), listening(&|| c.has_subscribers())?),
+            (_, Some(c)) => (publisher_name(c), listening(&|| c.has_subscribers())?),
+            (None, None) => (String::new(), true),
+        };
+        if !matched {
+            return Err(Ros2Error::NoController {
+                topic,
+                waited: args.state_timeout,
+            });
         }
 
         // Held joints stay where they were now.
@@ -308,6 +356,8 @@ impl Ros2Backend {
             max_age: args.max_state_age,
             settle_tolerance: args.settle_tolerance,
             settle_timeout: args.settle_timeout,
+            reach_tolerance: args.reach_tolerance,
+            joint_names: model.iter().map(|n| n.to_string()).collect(),
             state_topic,
             shared,
             outbox,
@@ -460,6 +510,27 @@ impl Ros2Backend {
     }
 }
 
+impl Ros2Backend {
+    /// The end of a settle that ran out of time: the robot is `worst.1` rad from the last
+    /// command on model joint `worst.0` (an index into the model's joints). Within the reach tolerance it is a servo's steady
+    /// lag (gravity against a PD gain, friction) and the execution completed; beyond, the
+    /// robot did not follow the commands and the report must not say COMPLETED.
+    fn reached(&self, (joint, off): (usize, f64)) -> Result<(), StateError> {
+        if off <= self.reach_tolerance {
+            return Ok(());
+        }
+        Err(StateError(format!(
+            "the robot did not reach the last command: {} stopped {off:.4} rad from it after \
+             {:?} (reach tolerance {} rad, --ros-reach-tolerance)",
+            self.joint_names
+                .get(joint)
+                .map_or("a joint", String::as_str),
+            self.settle_timeout,
+            self.reach_tolerance
+        )))
+    }
+}
+
 impl Backend for Ros2Backend {
     fn dof(&self) -> usize {
         self.limits.len()
@@ -542,7 +613,11 @@ impl Backend for Ros2Backend {
                 .iter()
                 .zip(commanded)
                 .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max)
+                .enumerate()
+                .fold(
+                    (0, 0.0),
+                    |worst, (j, d)| if d > worst.1 { (j, d) } else { worst },
+                )
         };
         if self.lockstep {
             // The world steps only on commands: the last one again for each state, until a
@@ -552,10 +627,11 @@ impl Backend for Ros2Backend {
             loop {
                 self.wait_newer();
                 self.read(state)?;
-                if off(state) <= self.settle_tolerance
-                    || self.tick_stamp.saturating_sub(start) >= bound
-                {
+                if off(state).1 <= self.settle_tolerance {
                     return Ok(());
+                }
+                if self.tick_stamp.saturating_sub(start) >= bound {
+                    return self.reached(off(state));
                 }
                 self.send_last();
             }
@@ -563,8 +639,11 @@ impl Backend for Ros2Backend {
         let deadline = Instant::now() + self.settle_timeout;
         loop {
             self.read(state)?;
-            if off(state) <= self.settle_tolerance || Instant::now() >= deadline {
+            if off(state).1 <= self.settle_tolerance {
                 return Ok(());
+            }
+            if Instant::now() >= deadline {
+                return self.reached(off(state));
             }
             std::thread::sleep(Duration::from_micros(500));
         }

@@ -156,6 +156,12 @@ pub struct Ros2Args {
     #[arg(long = "ros-settle-timeout", value_name = "SECONDS", default_value = "0.2",
           value_parser = positive_seconds)]
     pub settle_timeout: Duration,
+    /// An execution whose robot is, once the settle time is up, still farther than this from
+    /// the last command on some joint (rad) did not follow it (no controller acting, a
+    /// collision, a stuck joint): it ends ABORTED with the offset instead of COMPLETED.
+    #[arg(long = "ros-reach-tolerance", value_name = "RAD", default_value_t = 0.05,
+          value_parser = positive_finite)]
+    pub reach_tolerance: f64,
     /// Follow simulated time on this rosgraph_msgs/Clock topic (e.g. `clock` in the namespace,
     /// or `/clock`): a state's age is then the clock's time minus the state's stamp, and the
     /// settle and measurement bounds are in simulated time. Wall-clock `--ros-state-timeout`
@@ -230,6 +236,7 @@ impl Ros2Args {
             state_timeout: Duration::from_secs(5),
             settle_tolerance: 1e-6,
             settle_timeout: Duration::from_millis(200),
+            reach_tolerance: 0.05,
             clock_topic: None,
             lockstep: false,
             gripper_topic: "gripper_controller/commands".into(),
