@@ -10,6 +10,7 @@ TYPES = [
     "std_msgs/msg/Float64MultiArray",
     "std_msgs/msg/MultiArrayLayout",
     "std_msgs/msg/MultiArrayDimension",
+    "std_msgs/msg/Empty",
     "sensor_msgs/msg/JointState",
     "trajectory_msgs/msg/JointTrajectory",
     "trajectory_msgs/msg/JointTrajectoryPoint",
