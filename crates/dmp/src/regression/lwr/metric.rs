@@ -1,6 +1,7 @@
 //! The kernel of locally weighted regression (eq 13), its metric (eq 14) and the metric's
 //! scales (eq 15).
 
+use super::axis_neighbours::axis_neighbour_spacing;
 use crate::error::{Error, Result};
 
 /// Relative tolerance under which two query coordinates count as the same value: `1e-9` of the
@@ -23,6 +24,29 @@ pub fn tricube(d: f64) -> f64 {
     }
 }
 
+/// `(lo, hi)`, the smallest and largest value of coordinate `dim` (`None` without queries).
+fn coordinate_range(queries: &[Vec<f64>], dim: usize) -> Option<(f64, f64)> {
+    let mut values = queries.iter().map(|q| q[dim]);
+    let first = values.next()?;
+    Some(values.fold((first, first), |(lo, hi), v| (lo.min(v), hi.max(v))))
+}
+
+/// The absolute tolerance under which two values of coordinate `dim` count as the same:
+/// [`COORDINATE_TOLERANCE`] times the larger of the coordinate's largest absolute value and its
+/// spread (0 without queries).
+pub(crate) fn coordinate_tolerance(queries: &[Vec<f64>], dim: usize) -> f64 {
+    coordinate_range(queries, dim).map_or(0.0, |(lo, hi)| {
+        COORDINATE_TOLERANCE * lo.abs().max(hi.abs()).max(hi - lo)
+    })
+}
+
+/// `hi - lo` of coordinate `dim`, or `None` when every value agrees up to round-off
+/// ([`coordinate_tolerance`]).
+fn coordinate_spread(queries: &[Vec<f64>], dim: usize) -> Option<f64> {
+    let (lo, hi) = coordinate_range(queries, dim)?;
+    (hi - lo > coordinate_tolerance(queries, dim)).then_some(hi - lo)
+}
+
 /// The distinct values of coordinate `dim`, sorted, with values closer than
 /// [`COORDINATE_TOLERANCE`] (relative) to their predecessor merged into one, represented by
 /// their median (a member of the cluster: coordinates that agree exactly keep their value bit
@@ -30,10 +54,7 @@ pub fn tricube(d: f64) -> f64 {
 fn distinct_values(queries: &[Vec<f64>], dim: usize) -> Vec<f64> {
     let mut values: Vec<f64> = queries.iter().map(|q| q[dim]).collect();
     values.sort_by(f64::total_cmp);
-    let (Some(&lo), Some(&hi)) = (values.first(), values.last()) else {
-        return values;
-    };
-    let tol = COORDINATE_TOLERANCE * lo.abs().max(hi.abs()).max(hi - lo);
+    let tol = coordinate_tolerance(queries, dim);
     let mut merged: Vec<f64> = Vec::new();
     let mut start = 0;
     for end in 1..=values.len() {
@@ -56,8 +77,9 @@ fn distinct_values(queries: &[Vec<f64>], dim: usize) -> Vec<f64> {
 /// consistent. A dimension along which all examples agree has no spacing: `None` (the metric
 /// then ignores it; such a library cannot tell queries apart along it anyway).
 ///
-/// This is the grid reading only: on scattered queries every coordinate is distinct and the
-/// gaps shrink like `1/M` instead of `M^(-1/n)`. [`query_scales`] corrects for that.
+/// This is the grid reading only: on scattered or noisy queries every coordinate is distinct
+/// and the gaps shrink to the noise or like `1/M` instead of `M^(-1/n)`. [`query_scales`]
+/// reads the gap along each axis in the full query space instead.
 pub fn coordinate_spacing(queries: &[Vec<f64>], dim: usize) -> Option<f64> {
     let values = distinct_values(queries, dim);
     if values.len() < 2 {
@@ -78,36 +100,90 @@ pub fn coordinate_spacing(queries: &[Vec<f64>], dim: usize) -> Option<f64> {
     Some(spacing)
 }
 
+/// At most this many refinements of the frame in which [`query_scales`] decides which
+/// neighbours lie mostly along which axis (each is one sweep per dimension; the frame settles
+/// after a few on the libraries in the tests, after one on a grid).
+const MAX_FRAME_ITERATIONS: usize = 16;
+
 /// The per-dimension scales of eq (15) without the bandwidth (`a_i / c`), for grids and for
-/// scattered queries alike: the grid spacing of [`coordinate_spacing`], stretched by the same
-/// factor `h >= 1` in every dimension so that every example has a neighbour within one unit.
+/// scattered queries alike: along each axis the gap to each example's nearest neighbour in the
+/// direction of that axis ([`axis_neighbour_spacing`]), its largest value over the examples,
+/// stretched by the same factor `h >= 1` in every dimension so that every example has a
+/// neighbour within one unit.
 ///
 /// # Why
-/// Eq (15) makes `c` count spacings: `a_i = c s_i` with `s_i` the largest nearest gap along
-/// dimension i, so that with `c > 1` every example's nearest neighbours along each axis lie in
-/// the kernel support. That reading needs examples to share coordinates (a grid): on scattered
-/// queries every coordinate is distinct, `s_i` measures the gap between two unrelated examples
-/// that happen to have close i-th coordinates, and the support shrinks until most queries see
-/// no example at all.
+/// Eq (15) makes `c` count spacings: `a_i = c s_i` with `s_i = max_j min_k |q_{j,i} - q_{k,i}|`
+/// the largest nearest coordinate gap ([`coordinate_spacing`]), so that with `c > 1` every
+/// example's nearest neighbours along each axis lie in the kernel support, and so does the
+/// midpoint between any two neighbours. That reading needs examples to share coordinates (a
+/// grid). Off a grid, the gap between the sorted values of *one* coordinate measures two
+/// examples that are far apart in the others: on scattered queries every coordinate is
+/// distinct and the gaps shrink like `1/M` instead of `M^(-1/n)`; on a grid seen through noise
+/// (queries from vision) every row's values scatter by the noise, so each axis's gap is a few
+/// noise deviations, and which axis gets the smallest is chance. Measured on the CB-i seed
+/// library taught through the pixel noise (5 x 5 grid, 3.4 x 5.7 cm spacing, a few mm of
+/// noise): gaps of 5.9, 2.0 and 7.4 mm for x, y, z, so even after a common stretch the y scale
+/// was 1.4 cm against a 5.7 cm grid spacing, and every midpoint between two y-neighbours lay at
+/// distance 1.6-1.7 from every example at c = 1.2 (outside the support).
 ///
-/// The property behind the grid reading is the *fill distance* of the examples in the metric of
-/// eq (14) with `D = diag(1/s_i)`: `h = max_j min_{k != j} ||D (q_j - q_k)||`, the distance from
-/// the most isolated example to its nearest neighbour. On a tensor grid (regular or not along
-/// each axis) `h <= 1`: every example's neighbours along each axis are at most one unit away,
-/// since `s_i` is the largest such gap (a grid with holes keeps `h <= 1` unless an example loses
-/// all its axis neighbours). On scattered queries `h >> 1` and measures how far the 1-D gaps
-/// underestimate the spacing. So the scales are `s_i max(1, h)`: on grids exactly the grid
-/// reading (`h` within [`COORDINATE_TOLERANCE`] of 1 counts as 1, so round-off cannot stretch),
-/// on scattered queries the smallest isotropic stretch of the per-axis gaps
-/// after which every example has a neighbour within distance 1, i.e. `c > 1` again means "every
-/// example reaches its nearest neighbour", the meaning `c` has on a grid. The ratio between
-/// dimensions still comes from the per-axis gaps (a maximum of gaps, a stable statistic).
+/// The neighbour that eq (15)'s gap stands for is j's neighbour *along axis i*; on a grid it is
+/// the example at the nearest coordinate value of j's row. In the full space it is j's nearest
+/// neighbour among the examples that lie mostly along axis i from j (the largest component of
+/// the displacement is the i-th), and `s_i` is the largest of those neighbours' distances along
+/// i over the examples. On a tensor grid this is the grid reading bit for bit; on a noisy grid
+/// it is the grid spacing plus a little noise, whatever the noise; on uniformly scattered
+/// queries it is the typical neighbour distance, `M^(-1/n)`-like. A coordinate that varies only
+/// by the scatter around a plane (the height of objects on a table, seen through noise) gets
+/// the largest of its own differences to neighbours mostly along it, which is of the order of
+/// its whole spread and never a spacing between rows that do not exist; if no example has a
+/// neighbour mostly along it, its scale is its spread (`hi - lo`), so that a query within the
+/// examples' own scatter along it is at most one unit from them there.
 ///
-/// Cost: `O(n M log M)` for the gaps plus a sorted sweep for the nearest neighbours, `O(M^2 n)`
-/// in the worst case and close to `O(M^1.5 n)` for spread-out queries; computed once per library.
+/// "Mostly along" needs a common unit for the axes (the frame). The scales themselves are the
+/// natural one: the rule is applied until the scales are their own frame (a fixed point, at
+/// most [`MAX_FRAME_ITERATIONS`] refinements), starting from each coordinate's spread, which is
+/// unit-free but assumes as many rows along each axis and lets a coordinate that varies only by
+/// the noise claim neighbours that lie along another axis (its spread is a few noise
+/// deviations, so a neighbour's noise in it looks large). Each refinement corrects both: a
+/// 5 x 9 grid gets equal spacings, not a 5:9 ratio, and the noise-only coordinate's scale,
+/// about its spread, no longer outweighs a whole grid step. The result takes its values from
+/// the examples' coordinate differences only; the frame decides which differences. On a
+/// tensor grid the frame does not matter (see [`axis_neighbour_spacing`]): the first pass is
+/// the fixed point.
+///
+/// The stretch is the *fill distance* of the examples in the metric of eq (14) with
+/// `D = diag(1/s_i)`: `h = max_j min_{k != j} ||D (q_j - q_k)||`, the distance from the most
+/// isolated example to its nearest neighbour. On a tensor grid `h = 1` (every example's axis
+/// neighbours are one unit away), so the scales are exactly the grid reading (`h` within
+/// [`COORDINATE_TOLERANCE`] of 1 counts as 1, so round-off cannot stretch). Off a grid the
+/// nearest neighbour mostly along an axis can be up to `sqrt(n)` units away (its other
+/// components are at most as large); `s_i max(1, h)` is the smallest isotropic stretch after
+/// which every example has a neighbour within distance 1, so `c > 1` again means "every
+/// example reaches its nearest neighbour", the meaning `c` has on a grid.
+///
+/// Cost: two sweeps per dimension for the axis neighbours and one for the fill distance, each
+/// `O(M^2 n)` in the worst case and close to `O(M^1.5 n)` for spread-out queries; computed once
+/// per library.
 pub fn query_scales(queries: &[Vec<f64>]) -> Vec<Option<f64>> {
     let dims = queries.first().map_or(0, Vec::len);
-    let spacing: Vec<Option<f64>> = (0..dims).map(|i| coordinate_spacing(queries, i)).collect();
+    let spread: Vec<Option<f64>> = (0..dims).map(|i| coordinate_spread(queries, i)).collect();
+    let along = |frame: &[Option<f64>]| -> Vec<Option<f64>> {
+        axis_neighbour_spacing(queries, frame)
+            .into_iter()
+            .zip(&spread)
+            .map(|(s, spread)| s.or(*spread))
+            .collect()
+    };
+    let widest = spread.iter().flatten().fold(0.0_f64, |a, &b| a.max(b));
+    let start: Vec<Option<f64>> = spread.iter().map(|s| s.map(|_| widest)).collect();
+    let mut spacing = along(&start);
+    for _ in 0..MAX_FRAME_ITERATIONS {
+        let next = along(&spacing);
+        if next == spacing {
+            break;
+        }
+        spacing = next;
+    }
     let h = fill_distance(queries, &spacing);
     let stretch = if h > 1.0 + COORDINATE_TOLERANCE {
         h
@@ -175,8 +251,8 @@ pub struct Metric {
 
 impl Metric {
     /// Eq (15) with bandwidth `c` over the example queries, with the scales of
-    /// [`query_scales`] (today's grid spacing on grids, the fill-distance stretch on scattered
-    /// queries).
+    /// [`query_scales`] (the grid spacing on grids, the spacing along each axis in the full
+    /// query space on scattered or noisy queries).
     pub fn new(queries: &[Vec<f64>], bandwidth: f64) -> Result<Self> {
         Self::from_spacing(query_scales(queries), bandwidth)
     }
@@ -347,8 +423,8 @@ mod tests {
                 "dim {dim}: the gap reading {gap} did not collapse"
             );
         }
-        // At c = 1 every example reaches its nearest neighbour (one unit), and one example's
-        // nearest neighbour is exactly there: the meaning c has on a grid.
+        // At c = 1 every example reaches its nearest neighbour (within one unit), the meaning
+        // c has on a grid.
         let metric = Metric::new(&q, 1.0).unwrap();
         let nearest: Vec<f64> = (0..m)
             .map(|j| {
@@ -359,7 +435,7 @@ mod tests {
             })
             .collect();
         let fill = nearest.iter().fold(0.0_f64, |a, &d| a.max(d));
-        assert!((fill - 1.0).abs() < 1e-12, "fill distance {fill}");
+        assert!(fill <= 1.0 + 1e-12, "fill distance {fill}");
         // With the paper's c = 2.2 every example sees several neighbours.
         let wide = Metric::new(&q, 2.2).unwrap();
         for j in 0..m {
@@ -381,6 +457,102 @@ mod tests {
         let grid_twice: Vec<Vec<f64>> =
             grid(0.0).into_iter().flat_map(|p| [p.clone(), p]).collect();
         assert_eq!(query_scales(&grid_twice), query_scales(&grid(0.0)));
+    }
+
+    /// Deterministic standard normal numbers (Box-Muller over [`uniform`]).
+    fn normal(state: &mut u64) -> f64 {
+        // 1 - u lies in (0, 1]: the logarithm stays finite.
+        let u = 1.0 - uniform(state);
+        let v = uniform(state);
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+
+    /// A `nx` x `ny` grid with spacings `hx`, `hy` on a plane at height 0.2, every coordinate
+    /// off by normal noise of `sd` (x, y, z), as objects on a table seen through stereo vision.
+    fn noisy_table(nx: usize, ny: usize, (hx, hy): (f64, f64), sd: [f64; 3]) -> Vec<Vec<f64>> {
+        let mut state = 11;
+        let mut q = vec![];
+        for i in 0..nx {
+            for j in 0..ny {
+                q.push(vec![
+                    0.3 + hx * i as f64 + sd[0] * normal(&mut state),
+                    -0.35 + hy * j as f64 + sd[1] * normal(&mut state),
+                    0.2 + sd[2] * normal(&mut state),
+                ]);
+            }
+        }
+        q
+    }
+
+    /// The midpoints between every example and its grid neighbours in x and in y, with the
+    /// distance from each to its nearest example under `metric`.
+    fn neighbour_midpoints(q: &[Vec<f64>], ny: usize, metric: &Metric) -> Vec<(Vec<f64>, f64)> {
+        let mut out = vec![];
+        for j in 0..q.len() {
+            for k in [j + 1, j + ny] {
+                if k >= q.len() || (k == j + 1 && k % ny == 0) {
+                    continue;
+                }
+                let mid: Vec<f64> = q[j].iter().zip(&q[k]).map(|(a, b)| 0.5 * (a + b)).collect();
+                let nearest = q
+                    .iter()
+                    .map(|p| metric.distance(&mid, p))
+                    .fold(f64::INFINITY, f64::min);
+                out.push((mid, nearest));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_noisy_grid_on_a_plane_keeps_its_grid_spacing_and_its_midpoints_inside_the_support() {
+        // The geometry of the CB-i table reaches: 5 x 5 over 3.4 x 5.7 cm, seen through a few
+        // mm of noise (more in depth), the height constant up to the noise.
+        let (nx, ny, h) = (5, 5, (0.034, 0.057));
+        let q = noisy_table(nx, ny, h, [0.0015, 0.0015, 0.004]);
+        let scales: Vec<f64> = query_scales(&q).into_iter().map(Option::unwrap).collect();
+        for (dim, grid) in [h.0, h.1].into_iter().enumerate() {
+            let s = scales[dim];
+            // Within the noise: the largest neighbour step over the examples (a grid step plus
+            // a few noise deviations), stretched so that every example reaches a neighbour.
+            assert!(
+                (s / grid - 1.0).abs() < 0.25,
+                "dim {dim}: scale {s} against the grid spacing {grid}"
+            );
+            // The gaps between the sorted values of one coordinate are the noise's.
+            let gap = coordinate_spacing(&q, dim).unwrap();
+            assert!(gap < 0.3 * grid, "dim {dim}: the gap reading {gap} did not collapse");
+        }
+        // The height does not get a spacing below its own scatter: at least its largest
+        // difference to a neighbour, so noise in it counts as less than a unit.
+        let z: Vec<f64> = q.iter().map(|p| p[2]).collect();
+        let spread = z.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b))
+            - z.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+        assert!(
+            scales[2] > 0.3 * spread,
+            "height scale {} against its spread {spread}",
+            scales[2]
+        );
+        // At the robot tasks' c = 1.2 every midpoint between grid neighbours is answered (an
+        // example within the kernel support), with margin.
+        let metric = Metric::new(&q, 1.2).unwrap();
+        let midpoints = neighbour_midpoints(&q, ny, &metric);
+        assert_eq!(midpoints.len(), nx * (ny - 1) + (nx - 1) * ny);
+        for (mid, nearest) in &midpoints {
+            assert!(*nearest < 0.8, "midpoint {mid:?}: nearest example at {nearest}");
+        }
+    }
+
+    #[test]
+    fn a_noisy_grid_with_more_rows_along_one_axis_gets_equal_spacings() {
+        // 5 x 9 at 0.1: the coordinates' spreads are 0.4 and 0.8, a 1:2 frame, but the
+        // neighbours along each axis are 0.1 apart in both.
+        let q = noisy_table(5, 9, (0.1, 0.1), [0.004, 0.004, 0.004]);
+        let scales = query_scales(&q);
+        for dim in 0..2 {
+            let s = scales[dim].unwrap();
+            assert!((s / 0.1 - 1.0).abs() < 0.2, "dim {dim}: scale {s}");
+        }
     }
 
     #[test]

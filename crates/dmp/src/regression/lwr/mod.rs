@@ -48,6 +48,7 @@
 //! [`TaskLibrary::recursive_periodic_weights`](crate::TaskLibrary::recursive_periodic_weights)
 //! runs Fig. 1 literally; tests check agreement.
 
+mod axis_neighbours;
 mod metric;
 mod solve;
 pub(crate) mod statistics;
