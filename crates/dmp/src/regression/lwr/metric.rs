@@ -521,7 +521,10 @@ mod tests {
             );
             // The gaps between the sorted values of one coordinate are the noise's.
             let gap = coordinate_spacing(&q, dim).unwrap();
-            assert!(gap < 0.3 * grid, "dim {dim}: the gap reading {gap} did not collapse");
+            assert!(
+                gap < 0.3 * grid,
+                "dim {dim}: the gap reading {gap} did not collapse"
+            );
         }
         // The height does not get a spacing below its own scatter: at least its largest
         // difference to a neighbour, so noise in it counts as less than a unit.
@@ -539,7 +542,10 @@ mod tests {
         let midpoints = neighbour_midpoints(&q, ny, &metric);
         assert_eq!(midpoints.len(), nx * (ny - 1) + (nx - 1) * ny);
         for (mid, nearest) in &midpoints {
-            assert!(*nearest < 0.8, "midpoint {mid:?}: nearest example at {nearest}");
+            assert!(
+                *nearest < 0.8,
+                "midpoint {mid:?}: nearest example at {nearest}"
+            );
         }
     }
 
