@@ -11,7 +11,10 @@ use dmp::Example;
 use dmplab_common::convert::example_to_wire;
 use dmplab_proto::v1::{self, MovementKind};
 use dmplab_repro::{periodic::Periodic, reaching::Reaching, throwing::Throwing};
-use dmplab_robots::{Kinematics, models, teach, vision::StereoVision};
+use dmplab_robots::{
+    Kinematics, models, teach,
+    vision::{PixelNoise, StereoVision},
+};
 
 /// One seed task.
 pub struct Seed {
@@ -212,15 +215,18 @@ pub fn humanoid_reach() -> Result<Seed> {
         "CB-i arm: 25 reaches over the table edge, queries = stereo-vision estimates of the object (Section III-C)",
         "object x, y, z as estimated by the robot's stereo vision (m, base frame)",
         (MovementKind::Discrete, 30, v1::NoiseModel::Fitted),
-        // The queries are stereo-vision estimates (the calibration error only), so GPR fits
-        // the noise. Not taught through the pixel noise (`teach::humanoid_reaching_noisy`, which
-        // docs/reproduction.md's calibration uses): taught through it, the seed answered
-        // ERROR_CODE_OUTSIDE_SUPPORT at the midpoint of any two neighbouring examples (weighted
-        // distance 1.55-1.71), probably because the eq (15) metric scales the height by the
-        // few-mm scatter of the seen positions around the table's plane; open in issue 15.
+        // The queries are stereo-vision estimates: noisy (the cameras' pixel noise, seeded, as
+        // in docs/reproduction.md's calibration), so GPR fits the noise. Their scatter around
+        // the table's grid is what eq (15)'s scales read along each axis in the full query space
+        // (`dmp::query_scales`) are for: the 1-D gaps were the noise's, and every midpoint
+        // between two neighbours was outside the support.
         (&models::CbiArm::new(), "cbi-arm"),
         vec![],
-        teach::humanoid_reaching(&StereoVision::cbi()).map_err(teaching)?,
+        teach::humanoid_reaching_noisy(
+            &StereoVision::cbi(),
+            &mut PixelNoise::cbi(teach::HUMANOID_NOISE_SEED),
+        )
+        .map_err(teaching)?,
     ))
 }
 

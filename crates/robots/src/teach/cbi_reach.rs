@@ -378,6 +378,36 @@ mod tests {
     }
 
     #[test]
+    fn the_library_taught_through_pixel_noise_answers_every_neighbour_midpoint() {
+        // The seed's library (`humanoid-reach`): its queries scatter around the grid by the
+        // pixel noise. Every midpoint between two grid neighbours' (noisy) queries has examples
+        // in the kernel support at the robot tasks' c = 1.2 (under the 1-D gap reading of eq
+        // (15) every one of them was OUTSIDE_SUPPORT).
+        let vision = StereoVision::cbi();
+        let examples =
+            humanoid_reaching_noisy(&vision, &mut PixelNoise::cbi(HUMANOID_NOISE_SEED)).unwrap();
+        let queries: Vec<Vec<f64>> = examples.iter().map(|e| e.query.clone()).collect();
+        let lib = TaskLibrary::new(examples, LibraryConfig::discrete(30)).unwrap();
+        let mut answered = 0;
+        for j in 0..25 {
+            for k in [j + 1, j + 5] {
+                if k >= 25 || (k == j + 1 && k % 5 == 0) {
+                    continue;
+                }
+                let mid: Vec<f64> = queries[j]
+                    .iter()
+                    .zip(&queries[k])
+                    .map(|(a, b)| 0.5 * (a + b))
+                    .collect();
+                let out = lib.generalize(&mid, &with_bandwidth(1.2));
+                assert!(out.is_ok(), "midpoint of {j} and {k}: {:?}", out.err());
+                answered += 1;
+            }
+        }
+        assert_eq!(answered, 40);
+    }
+
+    #[test]
     fn humanoid_library_maps_vision_estimates_to_true_targets() {
         let kin = CbiArm::new();
         let vision = StereoVision::cbi();
