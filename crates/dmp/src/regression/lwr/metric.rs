@@ -107,7 +107,7 @@ const MAX_FRAME_ITERATIONS: usize = 16;
 
 /// The per-dimension scales of eq (15) without the bandwidth (`a_i / c`), for grids and for
 /// scattered queries alike: along each axis the gap to each example's nearest neighbour in the
-/// direction of that axis ([`axis_neighbour_spacing`]), its largest value over the examples,
+/// direction of that axis, its largest value over the examples,
 /// stretched by the same factor `h >= 1` in every dimension so that every example has a
 /// neighbour within one unit.
 ///
@@ -141,15 +141,17 @@ const MAX_FRAME_ITERATIONS: usize = 16;
 ///
 /// "Mostly along" needs a common unit for the axes (the frame). The scales themselves are the
 /// natural one: the rule is applied until the scales are their own frame (a fixed point, at
-/// most [`MAX_FRAME_ITERATIONS`] refinements), starting from each coordinate's spread, which is
-/// unit-free but assumes as many rows along each axis and lets a coordinate that varies only by
-/// the noise claim neighbours that lie along another axis (its spread is a few noise
-/// deviations, so a neighbour's noise in it looks large). Each refinement corrects both: a
-/// 5 x 9 grid gets equal spacings, not a 5:9 ratio, and the noise-only coordinate's scale,
-/// about its spread, no longer outweighs a whole grid step. The result takes its values from
-/// the examples' coordinate differences only; the frame decides which differences. On a
-/// tensor grid the frame does not matter (see [`axis_neighbour_spacing`]): the first pass is
-/// the fixed point.
+/// most 16 refinements). The start is a common frame, every axis as wide as the widest
+/// coordinate spread, so that no axis claims neighbours merely because its spread is small:
+/// starting from each coordinate's own spread instead, a coordinate that varies only by the
+/// noise (its spread a few noise deviations, so a neighbour's noise in it looks large) claims
+/// the neighbours that lie along the grid axes, and the fixed point reached from there has the
+/// grid axes' scales at two to five grid steps. From the common frame an axis gets a finer unit
+/// only by having neighbours mostly along it, and each refinement also corrects the ratio
+/// between the grid axes (a 5 x 9 grid gets equal spacings). The result takes its values from
+/// the examples' coordinate differences only; the frame decides which differences. On a tensor
+/// grid the frame does not matter (the axis-neighbour rule gives the grid gaps in any frame):
+/// the first pass is the fixed point.
 ///
 /// The stretch is the *fill distance* of the examples in the metric of eq (14) with
 /// `D = diag(1/s_i)`: `h = max_j min_{k != j} ||D (q_j - q_k)||`, the distance from the most
