@@ -449,6 +449,20 @@ impl Servo {
         if !r.miss.is_finite() {
             r.miss = 0.0;
         }
+        if status != ExecutionStatus::Preempted {
+            // Idle from now on, and said so before the report leaves: a client that sends its
+            // next policy on the report (a tour's next throw) must have it validated from the
+            // final state with an approach onto its start, not as a preemption of a running
+            // execution (busy) from a state of the last ticks. The tick's own snapshot update
+            // below is a try_lock and comes after the report: on a loaded machine the next
+            // policy overtook it and was rejected for a DMP started far from its y0.
+            // (A preempted execution hands over to the next one, which stays busy.)
+            let mut s = self.snapshot.lock().unwrap_or_else(|p| p.into_inner());
+            s.state.position.copy_from_slice(&state.position);
+            s.state.velocity.copy_from_slice(&state.velocity);
+            s.busy = false;
+            s.weights_query = None;
+        }
         match e.recorder.take() {
             Some(rec) if status == ExecutionStatus::Completed && !rec.is_empty() => {
                 let _ = self
@@ -698,3 +712,7 @@ impl Execution {
         false
     }
 }
+
+#[cfg(test)]
+#[path = "servo_tests.rs"]
+mod tests;

@@ -681,4 +681,4 @@ pub(crate) fn limit_event(joint: &str, v: &LimitViolation, time: f64) -> v1::Lim
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -5,7 +5,7 @@ use dmplab_common::convert::PolicyContext;
 use dmplab_robots::models::{HOAP_START, Hoap3Reach};
 
 /// A 1.5 s minimum-jerk reach of HOAP's four joints from its start posture, as a wire policy.
-fn reach(goal: [f64; 4], tau: f64) -> v1::Policy {
+pub(crate) fn reach(goal: [f64; 4], tau: f64) -> v1::Policy {
     let n = 301;
     let times: Vec<f64> = (0..n).map(|j| tau * j as f64 / (n - 1) as f64).collect();
     let mut positions = Vec::new();
@@ -56,7 +56,7 @@ fn check_with(
 }
 
 /// Validates for HOAP at 1 kHz with `validation`, cancelled by `cancelled`.
-fn check_cancellable(
+pub(crate) fn check_cancellable(
     policy: &v1::Policy,
     state: &JointState,
     busy: bool,
