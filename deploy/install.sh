@@ -43,7 +43,8 @@ zenohd_root=$HOME/.cache/dmplab-zenohd
 # The transports the router config (deploy/zenohd/router.json5) uses, and nothing else: TCP and
 # TLS links and usrpwd authentication (access control is in zenoh's core). Without QUIC,
 # WebSocket, UDP, Unix sockets, compression and public-key auth the router has less to attack
-# and builds in about three quarters of the crates. For those, build zenohd with its defaults.
+# and fewer crates to build (no quinn, tungstenite, rsa, lz4). For those, build zenohd with its
+# defaults.
 zenohd_features=zenoh/transport_tcp,zenoh/transport_tls,zenoh/auth_usrpwd
 
 say() { echo "install: $*"; }
